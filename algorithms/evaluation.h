@@ -1,0 +1,25 @@
+// Test episodes of a policy in one view (or all views) of a multi-view env.
+#pragma once
+
+#include <vector>
+
+#include "algorithms/policy.h"
+#include "envs/registry.h"
+
+namespace mvrl {
+
+struct EvalResult {
+  std::vector<double> returns;
+  std::vector<int64_t> lengths;
+  double mean_return() const;
+  double std_return() const;
+};
+
+// Runs `episodes` complete episodes on `num_envs` parallel copies whose
+// schedule shows the policy only `view` (-1: every view at once), seeded by
+// `seed`. Episodes are assigned to envs in order, so the result does not
+// depend on which env finishes first.
+EvalResult evaluate(Policy& policy, const EnvConfig& env, int view, int episodes, uint64_t seed,
+                    int num_envs, bool deterministic = true);
+
+}  // namespace mvrl

@@ -1,0 +1,269 @@
+#include "algorithms/policy_learning.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "algorithms/evaluation.h"
+#include "algorithms/trainer.h"
+#include "core/checkpoint.h"
+#include "core/device.h"
+#include "core/plot.h"
+#include "core/progress.h"
+#include "core/run_dir.h"
+#include "core/signals.h"
+
+namespace mvrl {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct EvalConfig {
+  int64_t every = 0;
+  int episodes = 10;
+  int num_envs = 5;
+  bool deterministic = true;
+};
+
+struct Experiment {
+  std::string name;
+  std::vector<int64_t> seeds;
+  int threads = 1;
+  std::string device;
+  EnvConfig env;
+  std::vector<std::string> methods;
+  std::map<std::string, json> method_sections;  // raw, validated per run
+  int64_t total_interactions = 0;
+  EvalConfig eval;
+  int64_t checkpoint_every = 0;
+  bool plot = true;
+  json resolved;
+};
+
+Experiment read_experiment(const json& config) {
+  ConfigReader c(config);
+  Experiment e;
+  e.name = c.string("name");
+  if (e.name.empty() || e.name.find('/') != std::string::npos)
+    c.fail("name", "expected a non-empty name without '/'");
+  c.string("label", std::string());  // ignored here; plots read it
+  e.seeds = c.integers("seeds", {0}, Range::at_least(0));
+  if (e.seeds.empty()) c.fail("seeds", "expected at least one seed");
+  e.threads = static_cast<int>(c.integer("threads", hardware_threads(), Range::closed(1, 256)));
+  e.device = c.string("device", std::string("cpu"));
+  auto env = c.object("env");
+  e.env = read_env_config(env);
+  e.methods = c.strings("methods", {"random"}, trainer_methods());
+  if (e.methods.empty()) c.fail("methods", "expected at least one method");
+  e.total_interactions = c.integer("total_interactions", Range::at_least(1));
+  auto ev = c.object_or_empty("eval");
+  e.eval.every = ev.integer("every", std::max<int64_t>(1, e.total_interactions / 10), Range::at_least(1));
+  e.eval.episodes = static_cast<int>(ev.integer("episodes", 10, Range::closed(1, 100000)));
+  e.eval.num_envs = static_cast<int>(ev.integer("num_envs", 5, Range::closed(1, 4096)));
+  e.eval.deterministic = ev.boolean("deterministic", true);
+  ev.finish();
+  e.checkpoint_every = c.integer("checkpoint_every", 0, Range::at_least(0));
+  e.plot = c.boolean("plot", true);
+  // Each method's own section, by the method's name ("ppo": {...}).
+  for (const auto& m : e.methods) {
+    auto sec = c.object_or_empty(m);
+    e.method_sections[m] = config.contains(m) ? config[m] : json::object();
+    (void)sec;  // validated when the trainer is built; resolved there
+  }
+  c.finish();
+  e.resolved = c.resolved();
+  return e;
+}
+
+// Drops rows logged after the checkpoint we resume from, so the resumed log
+// has no duplicates.
+void truncate_scalars(const std::string& file, int64_t step) {
+  if (!fs::exists(file)) return;
+  std::string text = "wall_time,step,tag,value\n";
+  char buf[600];
+  for (const auto& r : read_scalars(file)) {
+    if (r.step > step) continue;
+    std::snprintf(buf, sizeof buf, "%.3f,%lld,%s,%.9g\n", r.wall_time, static_cast<long long>(r.step),
+                  r.tag.c_str(), r.value);
+    text += buf;
+  }
+  write_file_atomic(file, text);
+}
+
+void keep_last_checkpoints(const std::string& dir, size_t keep) {
+  std::vector<std::pair<long long, fs::path>> all;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string f = e.path().filename().string();
+    if (f.rfind("ckpt_", 0) == 0 && f.size() > 8 && f.substr(f.size() - 3) == ".pt")
+      all.push_back({std::stoll(f.substr(5, f.size() - 8)), e.path()});
+  }
+  std::sort(all.begin(), all.end());
+  for (size_t i = 0; i + keep < all.size(); ++i) fs::remove(all[i].second);
+}
+
+struct RunOutcome {
+  json summary;
+  bool stopped = false;
+};
+
+RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed, const std::string& dir,
+                   bool resume) {
+  // The run's own config: the experiment's, narrowed to this method and seed.
+  json run_config = x.resolved;
+  run_config.erase("seeds");
+  run_config.erase("methods");
+  run_config["seed"] = seed;
+  run_config["method"] = method;
+  if (!run_config.contains("label") || run_config["label"] == "") run_config["label"] = method;
+
+  RunDir run(dir);
+  torch::manual_seed(static_cast<uint64_t>(seed));
+  TrainerContext ctx{x.env, static_cast<uint64_t>(seed), x.total_interactions};
+  ConfigReader section(x.method_sections.at(method), method);
+  auto trainer = make_trainer(method, section, ctx);
+  run_config[method] = section.resolved();
+
+  int64_t next_eval = 0, eval_index = 0;
+  const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
+  if (!latest.empty()) {
+    CheckpointReader ck(latest, "policy_learning");
+    trainer->load(ck);
+    next_eval = ck.counter("next_eval");
+    eval_index = ck.counter("eval_index");
+    ck.restore_torch_rng();
+    truncate_scalars(run.scalars_file(), trainer->interactions());
+    std::fprintf(stderr, "resuming %s from %s (%lld interactions)\n", dir.c_str(), latest.c_str(),
+                 static_cast<long long>(trainer->interactions()));
+  } else if (!resume || !fs::exists(run.config_file())) {
+    write_json_atomic(run.config_file(), run_config);
+  }
+  ScalarWriter log(run.scalars_file(), /*append=*/!latest.empty());
+
+  auto checkpoint = [&]() {
+    CheckpointWriter ck("policy_learning");
+    trainer->save(ck);
+    ck.add_counter("next_eval", next_eval);
+    ck.add_counter("eval_index", eval_index);
+    ck.add_torch_rng();
+    ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(trainer->interactions()) + ".pt");
+    keep_last_checkpoints(run.checkpoints_dir(), 2);
+  };
+
+  const auto t0 = std::chrono::steady_clock::now();
+  Progress progress(x.name + " " + method + " seed " + std::to_string(seed), x.total_interactions, "steps");
+  int64_t last_ckpt = trainer->interactions();
+  json last_eval = json::object();
+  const int nv = static_cast<int>(x.env.view_names.size());
+  bool stopped = false;
+  while (true) {
+    if (trainer->interactions() >= next_eval) {
+      double sum = 0;
+      for (int v = 0; v < nv; ++v) {
+        // The same test episodes at every evaluation, so curves compare like with like.
+        const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), 7777 + static_cast<uint64_t>(v));
+        EvalResult r = evaluate(trainer->policy_for_view(v), x.env, v, x.eval.episodes, eval_seed,
+                                x.eval.num_envs, x.eval.deterministic);
+        log.write(trainer->interactions(), "eval/return/" + x.env.view_names[static_cast<size_t>(v)], r.mean_return());
+        last_eval[x.env.view_names[static_cast<size_t>(v)]] = r.mean_return();
+        sum += r.mean_return();
+      }
+      log.write(trainer->interactions(), "eval/return/mean", sum / nv);
+      last_eval["mean"] = sum / nv;
+      ++eval_index;
+      next_eval = eval_index * x.eval.every;
+      progress.update(trainer->interactions(), "eval " + std::to_string(sum / nv));
+    }
+    if (trainer->interactions() >= x.total_interactions) break;
+    if (stop_requested()) {
+      stopped = true;
+      break;
+    }
+    trainer->train_until(std::min(next_eval, x.total_interactions), log);
+    progress.update(trainer->interactions());
+    if (x.checkpoint_every > 0 && trainer->interactions() - last_ckpt >= x.checkpoint_every) {
+      checkpoint();
+      last_ckpt = trainer->interactions();
+    }
+  }
+  checkpoint();
+  progress.finish(stopped ? "stopped" : "eval " + (last_eval.contains("mean") ? last_eval["mean"].dump() : "-"));
+  RunOutcome out;
+  out.stopped = stopped;
+  out.summary = {{"method", method},
+                 {"seed", seed},
+                 {"interactions", trainer->interactions()},
+                 {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
+                 {"final_eval_return", last_eval}};
+  if (!stopped) write_json_atomic(run.summary_file(), out.summary);
+  return out;
+}
+
+}  // namespace
+
+int run_policy_learning(const ExperimentArgs& args) {
+  json config = load_experiment_config(args);
+  Experiment x = read_experiment(config);
+  init_runtime(x.threads, x.device);
+  install_stop_handler();
+
+  const std::string root = !args.resume.empty() ? args.resume : (!args.out.empty() ? args.out : "runs/" + x.name);
+  // Build every method once now, so a bad method section fails before any run starts.
+  for (const auto& m : x.methods) {
+    ConfigReader section(x.method_sections.at(m), m);
+    make_trainer(m, section, TrainerContext{x.env, 0, x.total_interactions});
+    x.resolved[m] = section.resolved();
+  }
+  RunDir top(root);
+  write_json_atomic(top.config_file(), x.resolved);
+  std::fprintf(stderr, "%s: %zu method(s) x %zu seed(s), %lld interactions each, %zu views, writing %s\n",
+               x.name.c_str(), x.methods.size(), x.seeds.size(), static_cast<long long>(x.total_interactions),
+               x.env.view_names.size(), root.c_str());
+
+  json summary = {{"name", x.name}, {"methods", json::object()}};
+  std::vector<std::string> run_dirs;
+  for (const auto& m : x.methods) {
+    json finals = json::array();
+    for (int64_t s : x.seeds) {
+      const std::string dir = root + "/" + m + "/seed_" + std::to_string(s);
+      run_dirs.push_back(dir);
+      json run_summary;
+      if (!args.resume.empty() && fs::exists(dir + "/summary.json")) {
+        run_summary = load_json_file(dir + "/summary.json");
+      } else {
+        RunOutcome o = run_one(x, m, s, dir, !args.resume.empty());
+        if (o.stopped) {
+          std::fprintf(stderr, "stopped; continue with: --resume %s\n", root.c_str());
+          return 130;
+        }
+        run_summary = o.summary;
+      }
+      finals.push_back(run_summary["final_eval_return"]);
+    }
+    double mean = 0;
+    for (const auto& f : finals) mean += f.value("mean", 0.0);
+    mean /= static_cast<double>(finals.size());
+    double var = 0;
+    for (const auto& f : finals) var += std::pow(f.value("mean", 0.0) - mean, 2);
+    summary["methods"][m] = {{"final_eval_return_mean", mean},
+                             {"final_eval_return_std", std::sqrt(var / static_cast<double>(finals.size()))},
+                             {"per_seed", finals}};
+  }
+  if (x.plot) {
+    PlotOptions opt;
+    opt.tag_prefixes = {"eval/"};
+    opt.output = top.plots_dir() + "/eval_return.png";
+    opt.title = x.name + ": test return per view (mean and min-max over seeds)";
+    const std::string png = plot_runs(run_dirs, opt);
+    if (!png.empty()) {
+      summary["plots"] = {png};
+      std::fprintf(stderr, "plot: %s\n", png.c_str());
+    }
+  }
+  write_json_atomic(top.summary_file(), summary);
+  std::printf("%s\n", summary.dump(2).c_str());
+  return 0;
+}
+
+}  // namespace mvrl

@@ -1,0 +1,51 @@
+// The "random" method: a uniform random policy that learns nothing. It is
+// the floor every learning curve is read against, and exercises the whole
+// experiment pipeline (envs, views, logging, evaluation, plots) on its own.
+#include "algorithms/trainer.h"
+
+namespace mvrl {
+
+namespace {
+
+class RandomTrainer : public Trainer {
+ public:
+  explicit RandomTrainer(const TrainerContext& ctx)
+      : vec_([&] { return make_multi_view_env(ctx.env); }, ctx.env.num_envs, ctx.env.threads),
+        policy_(vec_.action_space()) {
+    obs_ = vec_.reset(derive_seed(ctx.seed, 17));
+  }
+
+  int64_t interactions() const override { return interactions_; }
+
+  void train_until(int64_t target, ScalarWriter& log) override {
+    torch::NoGradGuard no_grad;
+    while (interactions_ < target) {
+      VecStep s = vec_.step(policy_.act(obs_, false));
+      interactions_ += vec_.num_envs();
+      for (const auto& e : s.episodes) {
+        log.write(interactions_, "train/episode_return", e.ret);
+        log.write(interactions_, "train/episode_length", static_cast<double>(e.length));
+      }
+      obs_ = std::move(s.obs);
+    }
+  }
+
+  Policy& policy_for_view(int) override { return policy_; }
+  void save(CheckpointWriter& ckpt) override { ckpt.add_counter("interactions", interactions_); }
+  void load(CheckpointReader& ckpt) override { interactions_ = ckpt.counter("interactions"); }
+
+ private:
+  VecEnv vec_;
+  RandomPolicy policy_;
+  VecObs obs_;
+  int64_t interactions_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Trainer> make_random_trainer(ConfigReader& section, const TrainerContext& ctx) {
+  section.finish();
+  return std::make_unique<RandomTrainer>(ctx);
+}
+
+}  // namespace mvrl

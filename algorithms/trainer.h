@@ -1,0 +1,43 @@
+// A method of the policy-learning experiment (random, and later PPO, MV-MF,
+// MV-PT, ...). The experiment loop owns evaluation, logging, checkpoints and
+// stopping; a Trainer only learns, in chunks of interactions.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "algorithms/policy.h"
+#include "core/checkpoint.h"
+#include "core/config.h"
+#include "core/scalars.h"
+#include "envs/registry.h"
+
+namespace mvrl {
+
+class Trainer {
+ public:
+  virtual ~Trainer() = default;
+  // Environment interactions so far, every one counted (random rollouts too).
+  virtual int64_t interactions() const = 0;
+  // Learns until interactions() >= target (it may overshoot by one batch).
+  virtual void train_until(int64_t target, ScalarWriter& log) = 0;
+  // The policy that acts in `view` at test time (per-view agents differ).
+  virtual Policy& policy_for_view(int view) = 0;
+  virtual void save(CheckpointWriter& ckpt) = 0;
+  virtual void load(CheckpointReader& ckpt) = 0;
+};
+
+struct TrainerContext {
+  EnvConfig env;
+  uint64_t seed = 0;
+  int64_t total_interactions = 0;
+};
+
+// Reads its own section (and finishes it).
+using TrainerFactory = std::function<std::unique_ptr<Trainer>(ConfigReader& method, const TrainerContext& ctx)>;
+void register_trainer(const std::string& method, TrainerFactory factory);
+std::vector<std::string> trainer_methods();
+std::unique_ptr<Trainer> make_trainer(const std::string& method, ConfigReader& section, const TrainerContext& ctx);
+
+}  // namespace mvrl

@@ -1,0 +1,70 @@
+// Checkpoints: modules, optimizers, RNG states, counters, extra tensors and a
+// JSON blob, in one torch::serialize archive. Saving is atomic (temporary
+// file, fsync, rename), so a kill never leaves half a checkpoint. Loading
+// checks a magic string and each module's architecture (parameter names and
+// shapes) and says exactly what differs.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "core/config.h"
+
+namespace mvrl {
+
+class CheckpointError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// "name [shape]; name [shape]; ..." for every parameter and buffer.
+std::string architecture_signature(const torch::nn::Module& module);
+
+class CheckpointWriter {
+ public:
+  explicit CheckpointWriter(std::string kind);  // kind: what wrote it ("ppo", "random", ...)
+
+  void add_module(const std::string& name, const torch::nn::Module& module);
+  void add_optimizer(const std::string& name, torch::optim::Optimizer& optimizer);
+  void add_tensor(const std::string& name, const torch::Tensor& tensor);
+  void add_counter(const std::string& name, int64_t value);
+  void add_string(const std::string& name, const std::string& value);
+  void add_json(const std::string& name, const json& value);
+  void add_torch_rng();  // torch's default CPU generator
+
+  void save(const std::string& file);  // atomic
+
+ private:
+  torch::serialize::OutputArchive archive_;
+};
+
+class CheckpointReader {
+ public:
+  // Throws CheckpointError for a missing, truncated or foreign file, or one
+  // written by another kind (expected_kind empty = accept any).
+  explicit CheckpointReader(const std::string& file, const std::string& expected_kind = "");
+
+  const std::string& kind() const { return kind_; }
+  void load_module(const std::string& name, torch::nn::Module& module);
+  void load_optimizer(const std::string& name, torch::optim::Optimizer& optimizer);
+  torch::Tensor tensor(const std::string& name);
+  int64_t counter(const std::string& name);
+  std::string string(const std::string& name);
+  json json_value(const std::string& name);
+  void restore_torch_rng();
+  bool has(const std::string& key);
+
+ private:
+  c10::IValue value(const std::string& key, const std::string& what);
+
+  std::string file_, kind_;
+  torch::serialize::InputArchive archive_;
+};
+
+// The newest "<dir>/ckpt_<N>.pt" by N, or "" when there is none.
+std::string latest_checkpoint(const std::string& dir);
+
+}  // namespace mvrl

@@ -1,0 +1,66 @@
+#include "core/cli.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <stdexcept>
+
+namespace mvrl {
+
+ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage) {
+  ExperimentArgs a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&](const std::string& flag) -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(flag + ": missing value\n" + usage);
+      return argv[++i];
+    };
+    if (arg == "--help" || arg == "-h") {
+      std::cout << usage << "\n";
+      std::exit(0);
+    } else if (arg == "--set") {
+      a.overrides.push_back(value(arg));
+    } else if (arg.rfind("--set=", 0) == 0) {
+      a.overrides.push_back(arg.substr(6));
+    } else if (arg == "--out") {
+      a.out = value(arg);
+    } else if (arg == "--resume") {
+      a.resume = value(arg);
+    } else if (!arg.empty() && arg[0] == '-') {
+      throw std::invalid_argument("unknown option " + arg + "\n" + usage);
+    } else if (a.config_file.empty()) {
+      a.config_file = arg;
+    } else {
+      throw std::invalid_argument("unexpected argument " + arg + " (config already given: " +
+                                  a.config_file + ")\n" + usage);
+    }
+  }
+  if (a.config_file.empty() && a.resume.empty())
+    throw std::invalid_argument("missing CONFIG (or --resume RUN_DIR)\n" + usage);
+  return a;
+}
+
+json load_experiment_config(const ExperimentArgs& args) {
+  json config = args.resume.empty() ? load_json_file(args.config_file)
+                                    : load_json_file(args.resume + "/config.json");
+  if (!config.is_object()) throw ConfigError("config: expected a JSON object at the top level");
+  for (const auto& o : args.overrides) apply_override(config, o);
+  return config;
+}
+
+int run_main(const std::string& program, int (*body)(int, char**), int argc, char** argv) {
+  try {
+    return body(argc, argv);
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "%s: config error: %s\n", program.c_str(), e.what());
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), e.what());
+    return 1;
+  }
+}
+
+}  // namespace mvrl

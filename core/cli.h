@@ -1,0 +1,30 @@
+// Command-line handling shared by the experiment executables:
+//   EXE CONFIG.json [--set a.b=v]... [--out DIR] [--resume RUN_DIR]
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace mvrl {
+
+struct ExperimentArgs {
+  std::string config_file;
+  std::vector<std::string> overrides;  // "a.b=v"
+  std::string out;                     // run directory (default runs/<name>)
+  std::string resume;                  // run directory to continue
+};
+
+// Throws std::invalid_argument naming the bad flag; "--help" prints usage and exits 0.
+ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage);
+
+// The config file with every --set applied (for --resume: the run's saved
+// config.json, then the overrides).
+json load_experiment_config(const ExperimentArgs& args);
+
+// Runs `body`, turning any exception into "error: ..." on stderr and exit code 2
+// (bad input) or 1 (anything else) instead of a crash.
+int run_main(const std::string& program, int (*body)(int, char**), int argc, char** argv);
+
+}  // namespace mvrl

@@ -1,0 +1,351 @@
+#include "core/config.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace mvrl {
+
+namespace {
+
+std::string fmt_num(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+const json& empty_object() {
+  static const json e = json::object();
+  return e;
+}
+
+}  // namespace
+
+bool Range::contains(double v) const {
+  if (std::isnan(v)) return false;
+  if (lo_open ? !(v > lo) : !(v >= lo)) return false;
+  if (hi_open ? !(v < hi) : !(v <= hi)) return false;
+  return true;
+}
+
+std::string Range::describe() const {
+  const bool lo_inf = std::isinf(lo), hi_inf = std::isinf(hi);
+  if (lo_inf && hi_inf) return "";
+  if (hi_inf) return (lo_open ? "> " : ">= ") + fmt_num(lo);
+  if (lo_inf) return (hi_open ? "< " : "<= ") + fmt_num(hi);
+  return std::string("in ") + (lo_open ? "(" : "[") + fmt_num(lo) + ", " + fmt_num(hi) +
+         (hi_open ? ")" : "]");
+}
+
+ConfigReader::ConfigReader(const json& node, std::string path)
+    : keep_(std::make_shared<const json>(node)),
+      node_(keep_.get()),
+      path_(std::move(path)),
+      root_(std::make_shared<json>(json::object())),
+      out_(root_.get()) {
+  if (!node_->is_object())
+    throw ConfigError((path_.empty() ? std::string("config") : path_) +
+                      ": expected an object, got " + got(*node_));
+}
+
+ConfigReader::ConfigReader(const json& node, std::string path, std::shared_ptr<json> root,
+                           json* out)
+    : node_(&node), path_(std::move(path)), root_(std::move(root)), out_(out) {
+  if (!node_->is_object()) throw ConfigError(path_ + ": expected an object, got " + got(*node_));
+}
+
+std::string ConfigReader::key_path(const std::string& key) const {
+  return path_.empty() ? key : path_ + "." + key;
+}
+
+bool ConfigReader::has(const std::string& key) const { return node_->contains(key); }
+
+void ConfigReader::fail(const std::string& key, const std::string& what) const {
+  throw ConfigError(key_path(key) + ": " + what);
+}
+
+std::string ConfigReader::got(const json& v) const {
+  std::string s = v.dump();
+  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  const char* type = v.is_string()            ? "string"
+                     : v.is_boolean()         ? "boolean"
+                     : v.is_number_integer()  ? "integer"
+                     : v.is_number()          ? "number"
+                     : v.is_array()           ? "array"
+                     : v.is_object()          ? "object"
+                                              : "null";
+  if (v.is_string() || v.is_boolean() || v.is_null()) return s;
+  if (v.is_number()) return s;
+  return std::string(type) + " " + s;
+}
+
+const json* ConfigReader::find(const std::string& key) {
+  used_.insert(key);
+  auto it = node_->find(key);
+  return it == node_->end() ? nullptr : &*it;
+}
+
+namespace {
+
+void check_number(const ConfigReader& r, const std::string& key, const json& v, Range range,
+                  bool integer, const std::string& got) {
+  const std::string kind = integer ? "an integer" : "a number";
+  const std::string desc = range.describe();
+  const std::string expected = "expected " + kind + (desc.empty() ? "" : " " + desc);
+  bool ok_type = integer ? (v.is_number_integer() ||
+                            (v.is_number_float() && std::floor(v.get<double>()) == v.get<double>() &&
+                             std::isfinite(v.get<double>())))
+                         : v.is_number();
+  if (!ok_type) r.fail(key, expected + ", got " + got);
+  if (!range.contains(v.get<double>())) r.fail(key, expected + ", got " + got);
+}
+
+}  // namespace
+
+double ConfigReader::number(const std::string& key, Range r) {
+  const json* v = find(key);
+  if (!v) fail(key, "missing required number" + (r.describe().empty() ? "" : " " + r.describe()));
+  check_number(*this, key, *v, r, false, got(*v));
+  (*out_)[key] = v->get<double>();
+  return v->get<double>();
+}
+
+int64_t ConfigReader::integer(const std::string& key, Range r) {
+  const json* v = find(key);
+  if (!v) fail(key, "missing required integer" + (r.describe().empty() ? "" : " " + r.describe()));
+  check_number(*this, key, *v, r, true, got(*v));
+  const auto i = static_cast<int64_t>(v->get<double>());
+  (*out_)[key] = i;
+  return i;
+}
+
+std::string ConfigReader::string(const std::string& key, const std::vector<std::string>& choices) {
+  const json* v = find(key);
+  if (!v) fail(key, "missing required string");
+  return string(key, std::string(), choices);
+}
+
+double ConfigReader::number(const std::string& key, double def, Range r) {
+  const json* v = find(key);
+  if (!v) {
+    (*out_)[key] = def;
+    return def;
+  }
+  return number(key, r);
+}
+
+int64_t ConfigReader::integer(const std::string& key, int64_t def, Range r) {
+  const json* v = find(key);
+  if (!v) {
+    (*out_)[key] = def;
+    return def;
+  }
+  return integer(key, r);
+}
+
+bool ConfigReader::boolean(const std::string& key, bool def) {
+  const json* v = find(key);
+  if (!v) {
+    (*out_)[key] = def;
+    return def;
+  }
+  if (!v->is_boolean()) fail(key, "expected true or false, got " + got(*v));
+  (*out_)[key] = v->get<bool>();
+  return v->get<bool>();
+}
+
+std::string ConfigReader::string(const std::string& key, const std::string& def,
+                                 const std::vector<std::string>& choices) {
+  const json* v = find(key);
+  std::string s = def;
+  if (v) {
+    if (!v->is_string()) {
+      std::string expected = "expected a string";
+      if (!choices.empty()) expected = "expected one of";
+      if (!choices.empty())
+        for (size_t i = 0; i < choices.size(); ++i)
+          expected += (i ? ", \"" : " \"") + choices[i] + "\"";
+      fail(key, expected + ", got " + got(*v));
+    }
+    s = v->get<std::string>();
+  }
+  if (!choices.empty()) {
+    bool ok = false;
+    for (const auto& c : choices) ok = ok || c == s;
+    if (!ok) {
+      std::string expected = "expected one of";
+      for (size_t i = 0; i < choices.size(); ++i)
+        expected += (i ? ", \"" : " \"") + choices[i] + "\"";
+      fail(key, expected + ", got \"" + s + "\"");
+    }
+  }
+  (*out_)[key] = s;
+  return s;
+}
+
+std::vector<double> ConfigReader::numbers(const std::string& key, const std::vector<double>& def,
+                                          Range r) {
+  const json* v = find(key);
+  if (!v) {
+    (*out_)[key] = def;
+    return def;
+  }
+  const std::string desc = r.describe();
+  if (!v->is_array())
+    fail(key, "expected an array of numbers" + (desc.empty() ? "" : " " + desc) + ", got " + got(*v));
+  std::vector<double> out;
+  for (size_t i = 0; i < v->size(); ++i) {
+    const std::string k = key + "[" + std::to_string(i) + "]";
+    check_number(*this, k, (*v)[i], r, false, got((*v)[i]));
+    out.push_back((*v)[i].get<double>());
+  }
+  (*out_)[key] = out;
+  return out;
+}
+
+std::vector<std::string> ConfigReader::strings(const std::string& key,
+                                              const std::vector<std::string>& def,
+                                              const std::vector<std::string>& choices) {
+  const json* v = find(key);
+  if (!v) {
+    (*out_)[key] = def;
+    return def;
+  }
+  std::string expected = "expected an array of strings";
+  if (!choices.empty()) {
+    expected += " from";
+    for (size_t i = 0; i < choices.size(); ++i) expected += (i ? ", \"" : " \"") + choices[i] + "\"";
+  }
+  if (!v->is_array()) fail(key, expected + ", got " + got(*v));
+  std::vector<std::string> out;
+  for (size_t i = 0; i < v->size(); ++i) {
+    const std::string k = key + "[" + std::to_string(i) + "]";
+    const json& e = (*v)[i];
+    bool ok = e.is_string();
+    if (ok && !choices.empty()) ok = std::find(choices.begin(), choices.end(), e.get<std::string>()) != choices.end();
+    if (!ok) fail(k, expected + ", got " + got(e));
+    out.push_back(e.get<std::string>());
+  }
+  (*out_)[key] = out;
+  return out;
+}
+
+std::vector<int64_t> ConfigReader::integers(const std::string& key,
+                                            const std::vector<int64_t>& def, Range r) {
+  const json* v = find(key);
+  if (!v) {
+    (*out_)[key] = def;
+    return def;
+  }
+  const std::string desc = r.describe();
+  if (!v->is_array())
+    fail(key, "expected an array of integers" + (desc.empty() ? "" : " " + desc) + ", got " + got(*v));
+  std::vector<int64_t> out;
+  for (size_t i = 0; i < v->size(); ++i) {
+    const std::string k = key + "[" + std::to_string(i) + "]";
+    check_number(*this, k, (*v)[i], r, true, got((*v)[i]));
+    out.push_back(static_cast<int64_t>((*v)[i].get<double>()));
+  }
+  (*out_)[key] = out;
+  return out;
+}
+
+ConfigReader ConfigReader::object(const std::string& key) {
+  const json* v = find(key);
+  if (!v) fail(key, "missing required object");
+  if (!v->is_object()) fail(key, "expected an object, got " + got(*v));
+  json& slot = (*out_)[key] = json::object();
+  return ConfigReader(*v, key_path(key), root_, &slot);
+}
+
+ConfigReader ConfigReader::object_or_empty(const std::string& key) {
+  const json* v = find(key);
+  if (v && !v->is_object()) fail(key, "expected an object, got " + got(*v));
+  json& slot = (*out_)[key] = json::object();
+  return ConfigReader(v ? *v : empty_object(), key_path(key), root_, &slot);
+}
+
+std::vector<ConfigReader> ConfigReader::objects(const std::string& key) {
+  const json* v = find(key);
+  if (!v) fail(key, "missing required array of objects");
+  return objects_or(key, json());
+}
+
+std::vector<ConfigReader> ConfigReader::objects_or(const std::string& key, const json& def) {
+  const json* v = find(key);
+  std::shared_ptr<const json> keep;
+  if (!v) {
+    keep = std::make_shared<const json>(def);
+    v = keep.get();
+  }
+  if (!v->is_array()) fail(key, "expected an array of objects, got " + got(*v));
+  // Size the resolved array first: element pointers must stay valid.
+  json& slot = (*out_)[key] = json::array();
+  for (size_t i = 0; i < v->size(); ++i) slot.push_back(json::object());
+  std::vector<ConfigReader> out;
+  for (size_t i = 0; i < v->size(); ++i) {
+    const std::string p = key_path(key) + "[" + std::to_string(i) + "]";
+    if (!(*v)[i].is_object()) throw ConfigError(p + ": expected an object, got " + got((*v)[i]));
+    out.push_back(ConfigReader((*v)[i], p, root_, &slot[i]));
+    out.back().keep_ = keep;
+  }
+  return out;
+}
+
+void ConfigReader::finish() const {
+  for (auto it = node_->begin(); it != node_->end(); ++it) {
+    if (!used_.count(it.key())) {
+      std::string known;
+      for (const auto& k : used_) known += (known.empty() ? "" : ", ") + k;
+      throw ConfigError(key_path(it.key()) + ": unknown key" +
+                        (known.empty() ? std::string() : " (known keys here: " + known + ")"));
+    }
+  }
+}
+
+json load_json_file(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw ConfigError(file + ": cannot open config file");
+  try {
+    return json::parse(in, nullptr, true, /*ignore_comments=*/true);
+  } catch (const json::parse_error& e) {
+    throw ConfigError(file + ": invalid JSON: " + e.what());
+  }
+}
+
+void apply_override(json& config, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw ConfigError("--set " + assignment + ": expected KEY.PATH=VALUE");
+  const std::string path = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  json value;
+  try {
+    value = json::parse(text);
+  } catch (const json::parse_error&) {
+    value = text;  // a bare word is a string
+  }
+  json* node = &config;
+  std::string walked;
+  size_t start = 0;
+  while (true) {
+    const auto dot = path.find('.', start);
+    const std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty()) throw ConfigError("--set " + assignment + ": empty key in path");
+    if (!node->is_object())
+      throw ConfigError("--set " + assignment + ": " + (walked.empty() ? std::string("the config") : walked) +
+                        " is not an object, so it has no key \"" + part + "\"");
+    walked += (walked.empty() ? "" : ".") + part;
+    if (dot == std::string::npos) {
+      (*node)[part] = value;
+      return;
+    }
+    node = &(*node)[part];
+    if (node->is_null()) *node = json::object();
+    start = dot + 1;
+  }
+}
+
+}  // namespace mvrl

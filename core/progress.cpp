@@ -1,0 +1,66 @@
+#include "core/progress.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+
+namespace mvrl {
+
+Progress::Progress(std::string label, int64_t total, std::string unit)
+    : label_(std::move(label)),
+      unit_(std::move(unit)),
+      total_(total),
+      tty_(::isatty(STDERR_FILENO) != 0),
+      start_(std::chrono::steady_clock::now()),
+      last_(start_ - std::chrono::hours(1)) {}
+
+Progress::~Progress() {
+  if (!finished_ && tty_ && last_done_ > 0) std::fputc('\n', stderr);
+}
+
+std::string Progress::format_duration(double s) {
+  if (!(s >= 0) || s > 1e7) return "?";
+  const long t = static_cast<long>(s + 0.5);
+  char buf[32];
+  if (t >= 3600)
+    std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%ld:%02ld", t / 60, t % 60);
+  return buf;
+}
+
+void Progress::update(int64_t done, const std::string& extra) {
+  last_done_ = done;
+  const auto now = std::chrono::steady_clock::now();
+  const auto interval = tty_ ? std::chrono::milliseconds(100) : std::chrono::milliseconds(5000);
+  if (now - last_ < interval) return;
+  last_ = now;
+  print(done, extra, false);
+}
+
+void Progress::finish(const std::string& extra) {
+  if (finished_) return;
+  finished_ = true;
+  print(last_done_ > total_ ? last_done_ : total_, extra, true);
+}
+
+void Progress::print(int64_t done, const std::string& extra, bool final) {
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double rate = elapsed > 0 ? done / elapsed : 0.0;
+  const double pct = total_ > 0 ? 100.0 * done / total_ : 0.0;
+  const double eta = rate > 0 ? (total_ - done) / rate : -1.0;
+  char line[512];
+  std::snprintf(line, sizeof line, "%s %5.1f%% %lld/%lld %s | %.0f %s/s | %s %s%s%s",
+                label_.c_str(), pct, static_cast<long long>(done), static_cast<long long>(total_),
+                unit_.c_str(), rate, unit_.c_str(), final ? "took" : "ETA",
+                format_duration(final ? elapsed : eta).c_str(), extra.empty() ? "" : "| ",
+                extra.c_str());
+  if (tty_)
+    std::fprintf(stderr, "\r\033[K%s%s", line, final ? "\n" : "");
+  else
+    std::fprintf(stderr, "%s\n", line);
+  std::fflush(stderr);
+}
+
+}  // namespace mvrl

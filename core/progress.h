@@ -1,0 +1,34 @@
+// Progress for long work. On a terminal: one line, redrawn at most 10 times a
+// second, with rate and ETA. Elsewhere (CI, a log file): a plain line every
+// few seconds, so logs stay readable.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace mvrl {
+
+class Progress {
+ public:
+  Progress(std::string label, int64_t total, std::string unit = "steps");
+  ~Progress();
+
+  // `done` is absolute; `extra` is appended to the line ("return 23.1").
+  void update(int64_t done, const std::string& extra = "");
+  void finish(const std::string& extra = "");
+
+  static std::string format_duration(double seconds);  // "1:02:03", "4:05"
+
+ private:
+  void print(int64_t done, const std::string& extra, bool final);
+
+  std::string label_, unit_;
+  int64_t total_;
+  bool tty_;
+  bool finished_ = false;
+  std::chrono::steady_clock::time_point start_, last_;
+  int64_t last_done_ = 0;
+};
+
+}  // namespace mvrl

@@ -1,0 +1,70 @@
+#include <dlfcn.h>
+
+#include <stdexcept>
+#include <thread>
+
+#include "core/device.h"
+
+namespace mvrl {
+
+namespace {
+
+RuntimeInfo& state() {
+  static RuntimeInfo info;
+  return info;
+}
+
+// OpenBLAS is loaded behind LibTorch through libblas.so.3; set its thread
+// count too when it is there, so BLAS and LibTorch never oversubscribe the
+// cores (with the OpenMP build both share libgomp, but other builds do not).
+void set_blas_threads(int n) {
+  using SetThreads = void (*)(int);
+  if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
+    f(n);
+}
+
+}  // namespace
+
+int hardware_threads() {
+  const unsigned n = std::thread::hardware_concurrency();
+  return n == 0 ? 1 : static_cast<int>(n);
+}
+
+RuntimeInfo init_runtime(int threads, const std::string& device) {
+  RuntimeInfo info;
+  info.threads = threads > 0 ? threads : hardware_threads();
+  info.cuda_available = torch::cuda::is_available();
+  if (device == "auto") {
+    info.device = info.cuda_available ? "cuda" : "cpu";
+  } else if (device == "cpu") {
+    info.device = "cpu";
+  } else if (device.rfind("cuda", 0) == 0) {
+    if (!info.cuda_available)
+      throw std::invalid_argument(
+          "device: \"" + device +
+          "\" requested, but this LibTorch build has no CUDA support or sees no GPU "
+          "(use \"cpu\", or build against a CUDA LibTorch via CMAKE_PREFIX_PATH)");
+    try {
+      torch::Device d(device);
+      if (d.has_index() && d.index() >= static_cast<int>(torch::cuda::device_count()))
+        throw std::invalid_argument("device: \"" + device + "\" does not exist (" +
+                                    std::to_string(torch::cuda::device_count()) + " GPUs visible)");
+    } catch (const c10::Error&) {
+      throw std::invalid_argument("device: cannot parse \"" + device + "\"");
+    }
+    info.device = device;
+  } else {
+    throw std::invalid_argument("device: expected \"cpu\", \"cuda\", \"cuda:N\" or \"auto\", got \"" +
+                                device + "\"");
+  }
+  torch::set_num_threads(info.threads);
+  set_blas_threads(info.threads);
+  state() = info;
+  return info;
+}
+
+const RuntimeInfo& runtime() { return state(); }
+
+torch::Device runtime_device() { return torch::Device(state().device); }
+
+}  // namespace mvrl

@@ -1,0 +1,13 @@
+add_library(mvrl_envs STATIC
+  cartpole.cpp
+  env.cpp
+  multi_view_env.cpp
+  registry.cpp
+  space.cpp
+  thread_pool.cpp
+  vec_env.cpp
+  view.cpp
+)
+add_library(mvrl::envs ALIAS mvrl_envs)
+target_link_libraries(mvrl_envs PUBLIC mvrl::core mvrl::opencv)
+mvrl_reuse_torch_pch(mvrl_envs)

@@ -1,0 +1,78 @@
+// The environment interface, shaped like Gymnasium's: reset(seed) and
+// step(action) returning observation, reward, terminated, truncated, info.
+// Every env also exposes its hidden state (the paper's rewards are defined on
+// it, and views may observe it) and can render an RGB frame.
+//
+// A new env derives from Env, fills spec() and implements do_reset() and
+// do_step(); the base class does seeding, action checks, step counting and
+// time-limit truncation, the same for every env.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "core/rng.h"
+#include "envs/space.h"
+
+namespace mvrl {
+
+using Info = std::map<std::string, double>;
+
+struct EnvSpec {
+  std::string id;                // "cartpole-v0"
+  Space observation_space;
+  Space action_space;
+  int64_t max_episode_steps = 0;  // 0 = no time limit
+  double reward_threshold = 0.0;  // "solved" return, where the task defines one
+  // Typical per-element location and scale of observations, used by views
+  // that normalise (the paper's second view) when the config gives none.
+  Vec obs_mean, obs_std;
+};
+
+struct StepResult {
+  Vec obs;
+  double reward = 0.0;
+  bool terminated = false;  // the MDP reached a terminal state
+  bool truncated = false;   // cut by the time limit: bootstrap, do not treat as terminal
+  Info info;
+};
+
+class Env {
+ public:
+  virtual ~Env() = default;
+
+  virtual const EnvSpec& spec() const = 0;
+
+  // With a seed, the env's RNG restarts from it; without, it continues (the
+  // very first reset without a seed behaves as seed 0, so runs are reproducible).
+  Vec reset(std::optional<uint64_t> seed = std::nullopt);
+  // Throws std::invalid_argument for an action outside the action space and
+  // std::logic_error when called before reset() or after the episode ended.
+  StepResult step(const Vec& action);
+
+  virtual std::vector<double> state() const = 0;  // the hidden state
+  virtual cv::Mat render() const { return {}; }   // RGB; empty when the env cannot draw
+
+  int64_t elapsed_steps() const { return elapsed_; }
+  bool needs_reset() const { return needs_reset_; }
+
+ protected:
+  virtual Vec do_reset() = 0;
+  virtual StepResult do_step(const Vec& action) = 0;  // sets terminated; the base sets truncated
+  Rng& rng() { return rng_; }
+  // Box actions outside the bounds are clipped by the env (true) or rejected.
+  virtual bool clips_actions() const { return true; }
+
+ private:
+  Rng rng_;
+  bool seeded_ = false;
+  bool needs_reset_ = true;
+  int64_t elapsed_ = 0;
+};
+
+}  // namespace mvrl

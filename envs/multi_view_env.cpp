@@ -1,0 +1,98 @@
+#include "envs/multi_view_env.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace mvrl {
+
+MultiViewEnv::MultiViewEnv(std::unique_ptr<Env> env, std::vector<std::unique_ptr<View>> views,
+                           std::vector<std::string> view_names, ViewSchedule schedule)
+    : env_(std::move(env)), views_(std::move(views)), names_(std::move(view_names)) {
+  if (!env_) throw std::invalid_argument("MultiViewEnv: no env");
+  if (views_.empty()) views_.push_back(std::make_unique<IdentityView>());
+  if (names_.empty())
+    for (size_t j = 0; j < views_.size(); ++j) names_.push_back("view" + std::to_string(j));
+  if (names_.size() != views_.size())
+    throw std::invalid_argument("MultiViewEnv: " + std::to_string(views_.size()) + " views but " +
+                                std::to_string(names_.size()) + " names");
+  for (auto& v : views_) spaces_.push_back(v->bind(env_->spec().observation_space, env_->spec()));
+  view_rngs_.resize(views_.size());
+  set_schedule(schedule);
+}
+
+void MultiViewEnv::set_schedule(const ViewSchedule& s) {
+  const int n = num_views();
+  if (s.kind == ViewSchedule::Kind::Fixed && (s.fixed_view < 0 || s.fixed_view >= n))
+    throw std::invalid_argument("view schedule: fixed view " + std::to_string(s.fixed_view) +
+                                " does not exist (" + std::to_string(n) + " views)");
+  if (!(s.dropout >= 0 && s.dropout <= 1))
+    throw std::invalid_argument("view schedule: dropout must be in [0, 1]");
+  for (int v : s.dropout_views)
+    if (v < 0 || v >= n) throw std::invalid_argument("view schedule: dropout view " + std::to_string(v) + " does not exist");
+  if (s.failure != "zeros" && s.failure != "noise")
+    throw std::invalid_argument("view schedule: failure must be \"zeros\" or \"noise\"");
+  schedule_ = s;
+}
+
+MultiViewObs MultiViewEnv::reset(std::optional<uint64_t> seed) {
+  if (seed || !seeded_) {
+    const uint64_t s = seed.value_or(0);
+    seeded_ = true;
+    for (size_t j = 0; j < view_rngs_.size(); ++j) view_rngs_[j].reseed(derive_seed(s, 1 + j));
+    schedule_rng_.reseed(derive_seed(s, 1000003));
+    t_ = 0;
+    return observe(env_->reset(derive_seed(s, 0)));
+  }
+  t_ = 0;
+  return observe(env_->reset());
+}
+
+MultiViewStep MultiViewEnv::step(const Vec& action) {
+  StepResult r = env_->step(action);
+  ++t_;
+  MultiViewStep out;
+  out.obs = observe(r.obs);
+  out.reward = r.reward;
+  out.terminated = r.terminated;
+  out.truncated = r.truncated;
+  out.info = std::move(r.info);
+  return out;
+}
+
+MultiViewObs MultiViewEnv::observe(const Vec& base) {
+  const int n = num_views();
+  MultiViewObs o;
+  o.views.resize(static_cast<size_t>(n));
+  o.present.assign(static_cast<size_t>(n), 0);
+  switch (schedule_.kind) {
+    case ViewSchedule::Kind::All: o.active = -1; break;
+    case ViewSchedule::Kind::Fixed: o.active = schedule_.fixed_view; break;
+    case ViewSchedule::Kind::RoundRobin: o.active = static_cast<int>(t_ % n); break;
+    case ViewSchedule::Kind::Random: o.active = static_cast<int>(schedule_rng_.integer(n)); break;
+  }
+  for (int j = 0; j < n; ++j) {
+    const size_t sz = static_cast<size_t>(spaces_[j].flat_size());
+    // Every view's RNG advances every step, observed or not, so a view's
+    // noise never depends on the schedule of the others.
+    Vec x = views_[j]->observe(base, view_rngs_[j]);
+    const bool scheduled = o.active < 0 || o.active == j;
+    const bool may_fail = schedule_.dropout > 0 &&
+                          (schedule_.dropout_views.empty() ||
+                           std::find(schedule_.dropout_views.begin(), schedule_.dropout_views.end(), j) !=
+                               schedule_.dropout_views.end());
+    const bool failed = may_fail && schedule_rng_.bernoulli(schedule_.dropout);
+    if (scheduled && !failed) {
+      o.views[j] = std::move(x);
+      o.present[j] = 1;
+    } else if (scheduled && schedule_.failure == "noise") {
+      Vec z(sz);
+      for (auto& e : z) e = static_cast<float>(schedule_.failure_noise_std * schedule_rng_.normal());
+      o.views[j] = std::move(z);
+    } else {
+      o.views[j] = Vec(sz, 0.0f);
+    }
+  }
+  return o;
+}
+
+}  // namespace mvrl

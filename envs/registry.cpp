@@ -1,0 +1,132 @@
+#include "envs/registry.h"
+
+#include <map>
+#include <mutex>
+#include <stdexcept>
+
+#include "envs/cartpole.h"
+
+namespace mvrl {
+
+namespace {
+
+std::map<std::string, EnvFactory>& registry() {
+  static std::map<std::string, EnvFactory> r = {
+      {"cartpole",
+       [](ConfigReader& o) -> std::unique_ptr<Env> {
+         CartpoleOptions c;
+         c.version = o.string("version", std::string("v0"), {"v0", "v1"});
+         c.max_episode_steps = o.integer("max_episode_steps", 0, Range::at_least(0));
+         return std::make_unique<Cartpole>(c);
+       }},
+  };
+  return r;
+}
+
+std::mutex& registry_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+}  // namespace
+
+void register_env(const std::string& name, EnvFactory factory) {
+  std::lock_guard<std::mutex> lock(registry_mutex());
+  registry()[name] = std::move(factory);
+}
+
+std::vector<std::string> env_names() {
+  std::lock_guard<std::mutex> lock(registry_mutex());
+  std::vector<std::string> out;
+  for (const auto& kv : registry()) out.push_back(kv.first);
+  return out;
+}
+
+std::unique_ptr<Env> make_env(const std::string& name, ConfigReader& options) {
+  EnvFactory f;
+  {
+    std::lock_guard<std::mutex> lock(registry_mutex());
+    auto it = registry().find(name);
+    if (it == registry().end()) {
+      std::string known;
+      for (const auto& kv : registry()) known += (known.empty() ? "" : ", ") + kv.first;
+      throw std::invalid_argument("unknown env \"" + name + "\" (known: " + known + ")");
+    }
+    f = it->second;
+  }
+  auto env = f(options);
+  options.finish();
+  return env;
+}
+
+std::unique_ptr<Env> make_env(const std::string& name, const json& options) {
+  ConfigReader r(options, "env.options");
+  return make_env(name, r);
+}
+
+ViewSchedule read_schedule(ConfigReader& c, int num_views) {
+  ViewSchedule s;
+  const std::string mode = c.string("mode", std::string("all"), {"all", "fixed", "round_robin", "random"});
+  s.kind = mode == "all"           ? ViewSchedule::Kind::All
+           : mode == "fixed"       ? ViewSchedule::Kind::Fixed
+           : mode == "round_robin" ? ViewSchedule::Kind::RoundRobin
+                                   : ViewSchedule::Kind::Random;
+  s.fixed_view = static_cast<int>(c.integer("view", 0, Range::closed(0, num_views - 1)));
+  s.dropout = c.number("dropout", 0.0, Range::closed(0, 1));
+  for (auto v : c.integers("dropout_views", {}, Range::closed(0, num_views - 1)))
+    s.dropout_views.push_back(static_cast<int>(v));
+  s.failure = c.string("failure", std::string("zeros"), {"zeros", "noise"});
+  s.failure_noise_std = c.number("failure_noise_std", 1.0, Range::at_least(0));
+  c.finish();
+  return s;
+}
+
+EnvConfig read_env_config(ConfigReader& c) {
+  EnvConfig e;
+  e.name = c.string("name", env_names());
+  auto options = c.object_or_empty("options");
+  auto env = make_env(e.name, options);  // validates the options now
+  e.options = options.resolved();
+
+  auto views = c.objects_or("views", json::array({json{{"name", "original"}, {"type", "identity"}}}));
+  if (views.empty()) c.fail("views", "expected at least one view");
+  for (size_t j = 0; j < views.size(); ++j) {
+    auto& v = views[j];
+    e.view_names.push_back(v.string("name", "view" + std::to_string(j)));
+    auto view = make_view(v);
+    try {
+      view->bind(env->spec().observation_space, env->spec());
+    } catch (const std::invalid_argument& err) {
+      throw ConfigError(v.path() + ": " + err.what());
+    }
+    json resolved = v.resolved();
+    resolved.erase("name");
+    e.views.push_back(resolved);
+  }
+  for (size_t a = 0; a < e.view_names.size(); ++a)
+    for (size_t b = a + 1; b < e.view_names.size(); ++b)
+      if (e.view_names[a] == e.view_names[b])
+        throw ConfigError(views[b].key_path("name") + ": duplicate view name \"" + e.view_names[b] + "\"");
+  auto sched = c.object_or_empty("schedule");
+  e.schedule = read_schedule(sched, static_cast<int>(views.size()));
+  e.num_envs = static_cast<int>(c.integer("num_envs", 1, Range::closed(1, 4096)));
+  e.threads = static_cast<int>(c.integer("threads", 1, Range::closed(1, 256)));
+  c.finish();
+  return e;
+}
+
+std::unique_ptr<MultiViewEnv> make_multi_view_env(const EnvConfig& config, const ViewSchedule& schedule) {
+  auto env = make_env(config.name, config.options);
+  std::vector<std::unique_ptr<View>> views;
+  for (const auto& v : config.views) {
+    ConfigReader r(v, "env.views");
+    views.push_back(make_view(r));
+  }
+  return std::make_unique<MultiViewEnv>(std::move(env), std::move(views), config.view_names, schedule);
+}
+
+std::unique_ptr<MultiViewEnv> make_multi_view_env(const EnvConfig& config) {
+  return make_multi_view_env(config, config.schedule);
+}
+
+}  // namespace mvrl

@@ -1,0 +1,192 @@
+#include "envs/view.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+
+namespace mvrl {
+
+namespace {
+
+void require_box(const Space& s, const std::string& view) {
+  if (s.is_discrete()) throw std::invalid_argument(view + " view needs a Box observation, got " + s.describe());
+}
+
+}  // namespace
+
+Space NormalizeView::bind(const Space& input, const EnvSpec& env) {
+  require_box(input, "normalize");
+  const size_t n = static_cast<size_t>(input.flat_size());
+  if (o_.mode == "fixed") {
+    if (o_.mean.empty()) o_.mean = env.obs_mean.empty() ? Vec(n, 0.0f) : env.obs_mean;
+    if (o_.std.empty()) o_.std = env.obs_std.empty() ? Vec(n, 1.0f) : env.obs_std;
+    if (o_.mean.size() != n || o_.std.size() != n)
+      throw std::invalid_argument("normalize view: mean and std need " + std::to_string(n) +
+                                  " values for " + input.describe() + ", got " +
+                                  std::to_string(o_.mean.size()) + " and " + std::to_string(o_.std.size()));
+    for (float s : o_.std)
+      if (!(s > 0)) throw std::invalid_argument("normalize view: every std must be > 0");
+  } else if (o_.mode == "running") {
+    count_mean_.assign(n, 0.0);
+    m2_.assign(n, 0.0);
+  } else {
+    throw std::invalid_argument("normalize view: mode must be \"fixed\" or \"running\"");
+  }
+  const float c = o_.clip > 0 ? static_cast<float>(o_.clip) : kInf;
+  return Space::box(input.shape, -c, c);
+}
+
+Vec NormalizeView::observe(const Vec& x, Rng&) {
+  Vec y(x.size());
+  const float c = o_.clip > 0 ? static_cast<float>(o_.clip) : kInf;
+  if (o_.mode == "fixed") {
+    for (size_t i = 0; i < x.size(); ++i) y[i] = std::clamp((x[i] - o_.mean[i]) / o_.std[i], -c, c);
+    return y;
+  }
+  count_ += 1;
+  for (size_t i = 0; i < x.size(); ++i) {
+    const double d = x[i] - count_mean_[i];
+    count_mean_[i] += d / count_;
+    m2_[i] += d * (x[i] - count_mean_[i]);
+    const double var = count_ > 1 ? m2_[i] / (count_ - 1) : 1.0;
+    y[i] = std::clamp(static_cast<float>((x[i] - count_mean_[i]) / std::sqrt(var + 1e-8)), -c, c);
+  }
+  return y;
+}
+
+Space PadView::bind(const Space& input, const EnvSpec&) {
+  require_box(input, "pad");
+  if (input.shape.size() != 1) throw std::invalid_argument("pad view needs a 1-D Box, got " + input.describe());
+  Vec lo = input.low, hi = input.high;
+  lo.insert(lo.end(), static_cast<size_t>(dims_), value_);
+  hi.insert(hi.end(), static_cast<size_t>(dims_), value_);
+  return Space::box({input.shape[0] + dims_}, lo, hi);
+}
+
+Vec PadView::observe(const Vec& x, Rng&) {
+  Vec y = x;
+  y.insert(y.end(), static_cast<size_t>(dims_), value_);
+  return y;
+}
+
+Space GaussianNoiseView::bind(const Space& input, const EnvSpec&) {
+  require_box(input, "gaussian_noise");
+  return Space::box(input.shape, -kInf, kInf);
+}
+
+Vec GaussianNoiseView::observe(const Vec& x, Rng& rng) {
+  Vec y(x.size());
+  for (size_t i = 0; i < x.size(); ++i) y[i] = x[i] + static_cast<float>(std_ * rng.normal());
+  return y;
+}
+
+ComposeView::ComposeView(std::vector<std::unique_ptr<View>> parts, std::string type)
+    : parts_(std::move(parts)), type_(std::move(type)) {
+  if (parts_.empty()) throw std::invalid_argument("compose view needs at least one part");
+}
+
+Space ComposeView::bind(const Space& input, const EnvSpec& env) {
+  Space s = input;
+  for (auto& p : parts_) s = p->bind(s, env);
+  return s;
+}
+
+Vec ComposeView::observe(const Vec& input, Rng& rng) {
+  Vec x = input;
+  for (auto& p : parts_) x = p->observe(x, rng);
+  return x;
+}
+
+std::unique_ptr<View> ComposeView::clone() const {
+  std::vector<std::unique_ptr<View>> c;
+  for (const auto& p : parts_) c.push_back(p->clone());
+  return std::make_unique<ComposeView>(std::move(c), type_);
+}
+
+std::unique_ptr<View> make_paper_noisy_view(NormalizeView::Options norm, int64_t dummy_dims,
+                                            float dummy_value, double noise_std) {
+  std::vector<std::unique_ptr<View>> parts;
+  parts.push_back(std::make_unique<NormalizeView>(std::move(norm)));
+  if (dummy_dims > 0) parts.push_back(std::make_unique<PadView>(dummy_dims, dummy_value));
+  if (noise_std > 0) parts.push_back(std::make_unique<GaussianNoiseView>(noise_std));
+  return std::make_unique<ComposeView>(std::move(parts), "paper_noisy");
+}
+
+namespace {
+
+NormalizeView::Options read_normalize(ConfigReader& c) {
+  NormalizeView::Options o;
+  o.mode = c.string("mode", "fixed", {"fixed", "running"});
+  auto to_vec = [](const std::vector<double>& v) { return Vec(v.begin(), v.end()); };
+  o.mean = to_vec(c.numbers("mean", {}));
+  o.std = to_vec(c.numbers("std", {}, Range::positive()));
+  o.clip = c.number("clip", 10.0, Range::at_least(0));
+  return o;
+}
+
+std::map<std::string, ViewFactory>& registry() {
+  static std::map<std::string, ViewFactory> r = {
+      {"identity", [](ConfigReader&) { return std::make_unique<IdentityView>(); }},
+      {"normalize", [](ConfigReader& c) { return std::make_unique<NormalizeView>(read_normalize(c)); }},
+      {"pad",
+       [](ConfigReader& c) {
+         const int64_t dims = c.integer("dims", 2, Range::at_least(0));
+         return std::make_unique<PadView>(dims, static_cast<float>(c.number("value", 0.0)));
+       }},
+      {"gaussian_noise",
+       [](ConfigReader& c) { return std::make_unique<GaussianNoiseView>(c.number("std", 0.1, Range::at_least(0))); }},
+      {"compose",
+       [](ConfigReader& c) {
+         std::vector<std::unique_ptr<View>> parts;
+         for (auto& p : c.objects("views")) parts.push_back(make_view(p));
+         return std::make_unique<ComposeView>(std::move(parts));
+       }},
+      {"paper_noisy",
+       [](ConfigReader& c) {
+         auto norm_cfg = c.object_or_empty("normalize");
+         auto norm = read_normalize(norm_cfg);
+         norm_cfg.finish();
+         const int64_t dims = c.integer("dummy_dims", 2, Range::at_least(0));
+         const double value = c.number("dummy_value", 0.0);
+         const double noise = c.number("noise_std", 0.1, Range::at_least(0));
+         return make_paper_noisy_view(norm, dims, static_cast<float>(value), noise);
+       }},
+  };
+  return r;
+}
+
+std::mutex& registry_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+}  // namespace
+
+void register_view(const std::string& type, ViewFactory factory) {
+  std::lock_guard<std::mutex> lock(registry_mutex());
+  registry()[type] = std::move(factory);
+}
+
+std::vector<std::string> view_types() {
+  std::lock_guard<std::mutex> lock(registry_mutex());
+  std::vector<std::string> out;
+  for (const auto& kv : registry()) out.push_back(kv.first);
+  return out;
+}
+
+std::unique_ptr<View> make_view(ConfigReader& c) {
+  const auto types = view_types();
+  const std::string type = c.string("type", std::string("identity"), types);
+  ViewFactory f;
+  {
+    std::lock_guard<std::mutex> lock(registry_mutex());
+    f = registry().at(type);
+  }
+  auto v = f(c);
+  c.finish();
+  return v;
+}
+
+}  // namespace mvrl

@@ -1,0 +1,115 @@
+// Views: the observation models P_obs^j of a multi-view MDP. A view maps the
+// env's base observation to its own space, with its own RNG (noise). To add
+// one, derive from View and register a factory with register_view().
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "core/rng.h"
+#include "envs/env.h"
+
+namespace mvrl {
+
+class View {
+ public:
+  virtual ~View() = default;
+  virtual std::string type() const = 0;
+  // Called once with the space the view receives; returns the view's space.
+  virtual Space bind(const Space& input, const EnvSpec& env) = 0;
+  virtual Vec observe(const Vec& input, Rng& rng) = 0;
+  // Views are copied for every env of a VecEnv (state such as running
+  // statistics is copied as it is).
+  virtual std::unique_ptr<View> clone() const = 0;
+};
+
+// The base observation, unchanged.
+class IdentityView : public View {
+ public:
+  std::string type() const override { return "identity"; }
+  Space bind(const Space& input, const EnvSpec&) override { return input; }
+  Vec observe(const Vec& input, Rng&) override { return input; }
+  std::unique_ptr<View> clone() const override { return std::make_unique<IdentityView>(*this); }
+};
+
+// (x - mean) / std, per element. mean/std come from the config or, when
+// absent, from the env's EnvSpec::obs_mean/obs_std. mode "running" instead
+// tracks mean and variance of what it sees (Welford), as VecNormalize does.
+class NormalizeView : public View {
+ public:
+  struct Options {
+    std::string mode = "fixed";  // "fixed" or "running"
+    Vec mean, std;               // fixed mode; empty = the env's
+    double clip = 10.0;          // |output| <= clip (0 = no clip)
+  };
+  explicit NormalizeView(Options o) : o_(std::move(o)) {}
+  std::string type() const override { return "normalize"; }
+  Space bind(const Space& input, const EnvSpec& env) override;
+  Vec observe(const Vec& input, Rng&) override;
+  std::unique_ptr<View> clone() const override { return std::make_unique<NormalizeView>(*this); }
+
+ private:
+  Options o_;
+  std::vector<double> count_mean_, m2_;
+  double count_ = 0;
+};
+
+// Appends `dims` dummy elements of constant `value`.
+class PadView : public View {
+ public:
+  PadView(int64_t dims, float value) : dims_(dims), value_(value) {}
+  std::string type() const override { return "pad"; }
+  Space bind(const Space& input, const EnvSpec&) override;
+  Vec observe(const Vec& input, Rng&) override;
+  std::unique_ptr<View> clone() const override { return std::make_unique<PadView>(*this); }
+
+ private:
+  int64_t dims_;
+  float value_;
+};
+
+// Adds N(0, std^2) noise to every element.
+class GaussianNoiseView : public View {
+ public:
+  explicit GaussianNoiseView(double std) : std_(std) {}
+  std::string type() const override { return "gaussian_noise"; }
+  Space bind(const Space& input, const EnvSpec&) override;
+  Vec observe(const Vec& input, Rng& rng) override;
+  std::unique_ptr<View> clone() const override { return std::make_unique<GaussianNoiseView>(*this); }
+
+ private:
+  double std_;
+};
+
+// Applies its parts in order: the output of one is the input of the next.
+class ComposeView : public View {
+ public:
+  explicit ComposeView(std::vector<std::unique_ptr<View>> parts, std::string type = "compose");
+  std::string type() const override { return type_; }
+  Space bind(const Space& input, const EnvSpec& env) override;
+  Vec observe(const Vec& input, Rng& rng) override;
+  std::unique_ptr<View> clone() const override;
+
+ private:
+  std::vector<std::unique_ptr<View>> parts_;
+  std::string type_;
+};
+
+// The paper's second view for policy learning: normalised observation, plus
+// 2 dummy dimensions, plus Gaussian noise of std 0.1 (on every element).
+std::unique_ptr<View> make_paper_noisy_view(NormalizeView::Options norm, int64_t dummy_dims,
+                                            float dummy_value, double noise_std);
+
+// Factories by config "type". Built in: identity, normalize, pad,
+// gaussian_noise, compose, paper_noisy. The reader is positioned on the view's
+// object; factories read their own keys (the caller reads "type" and "name").
+using ViewFactory = std::function<std::unique_ptr<View>(ConfigReader&)>;
+void register_view(const std::string& type, ViewFactory factory);
+std::vector<std::string> view_types();
+// Reads {"type": ..., ...}; finishes the reader (unknown keys are errors).
+std::unique_ptr<View> make_view(ConfigReader& config);
+
+}  // namespace mvrl

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# scripts/run.sh [CONFIG] [experiment flags...]
+# Installs what is missing, builds, and runs an experiment (default: the
+# quickstart). Results land in runs/<name>/.
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
+
+config="${1:-$MVRL_ROOT/experiments/configs/quickstart.json}"
+[ $# -gt 0 ] && shift
+cd "$MVRL_ROOT"
+exec "$MVRL_BUILD/bin/mvrl_policy_learning" "$config" "$@"

@@ -1,0 +1,24 @@
+find_package(Catch2 REQUIRED)  # Debian's catch2 (2.x: single header + Catch.cmake)
+include(Catch)
+
+# The Catch2 main is compiled once, apart from the torch-heavy test files.
+add_library(mvrl_catch_main STATIC catch_main.cpp)
+target_link_libraries(mvrl_catch_main PUBLIC Catch2::Catch2)
+
+# One test file per module, all in one executable (each file costs a compile;
+# one link keeps the build short on 2 cores). ctest sees every TEST_CASE.
+add_executable(mvrl_tests
+  test_checkpoint.cpp
+  test_cartpole.cpp
+  test_config.cpp
+  test_experiment.cpp
+  test_plot.cpp
+  test_rng.cpp
+  test_scalars.cpp
+  test_vec_env.cpp
+  test_views.cpp
+)
+target_link_libraries(mvrl_tests PRIVATE mvrl_catch_main mvrl::algorithms mvrl::envs mvrl::core)
+mvrl_reuse_torch_pch(mvrl_tests)
+target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 300)

@@ -1,0 +1,116 @@
+#include "core/config.h"
+#include "test_helpers.h"
+
+using mvrl::ConfigError;
+using mvrl::ConfigReader;
+using mvrl::json;
+using mvrl::Range;
+
+namespace {
+
+// A schema in the style of an experiment section.
+struct Ppo {
+  double clip = 0.2;
+  int64_t epochs = 10;
+  std::string activation = "tanh";
+  bool norm_adv = true;
+  std::vector<int64_t> hidden;
+};
+
+Ppo read_ppo(const json& root) {
+  ConfigReader c(root);
+  auto p = c.object("ppo");
+  Ppo out;
+  out.clip = p.number("clip", 0.2, Range::open_closed(0, 1));
+  out.epochs = p.integer("epochs", 10, Range::closed(1, 1000));
+  out.activation = p.string("activation", std::string("tanh"), {"tanh", "relu"});
+  out.norm_adv = p.boolean("norm_adv", true);
+  out.hidden = p.integers("hidden", {64, 64}, Range::at_least(1));
+  p.finish();
+  c.finish();
+  return out;
+}
+
+void expect_error(const json& j, const std::string& text) {
+  INFO(j.dump());
+  MVRL_REQUIRE_THROWS_CONTAINING(read_ppo(j), text);
+}
+
+}  // namespace
+
+TEST_CASE("config: defaults are filled in and recorded", "[config]") {
+  json j = {{"ppo", json::object()}};
+  ConfigReader c(j);
+  auto p = c.object("ppo");
+  REQUIRE(p.number("clip", 0.2, Range::open_closed(0, 1)) == Approx(0.2));
+  REQUIRE(p.integer("epochs", 10) == 10);
+  p.finish();
+  c.finish();
+  REQUIRE(c.resolved()["ppo"]["clip"] == 0.2);
+  REQUIRE(c.resolved()["ppo"]["epochs"] == 10);
+}
+
+TEST_CASE("config: good values are read", "[config]") {
+  const Ppo p = read_ppo({{"ppo", {{"clip", 0.1}, {"epochs", 4}, {"activation", "relu"}, {"hidden", {32}}}}});
+  REQUIRE(p.clip == Approx(0.1));
+  REQUIRE(p.epochs == 4);
+  REQUIRE(p.activation == "relu");
+  REQUIRE(p.hidden == std::vector<int64_t>{32});
+}
+
+TEST_CASE("config: bad inputs name the JSON path and what was expected", "[config]") {
+  expect_error({{"ppo", {{"clip", "abc"}}}}, "ppo.clip: expected a number in (0, 1], got \"abc\"");
+  expect_error({{"ppo", {{"clip", 0}}}}, "ppo.clip: expected a number in (0, 1], got 0");
+  expect_error({{"ppo", {{"clip", 1.5}}}}, "ppo.clip: expected a number in (0, 1], got 1.5");
+  expect_error({{"ppo", {{"epochs", 2.5}}}}, "ppo.epochs: expected an integer in [1, 1000], got 2.5");
+  expect_error({{"ppo", {{"epochs", 0}}}}, "ppo.epochs: expected an integer in [1, 1000], got 0");
+  expect_error({{"ppo", {{"epochs", true}}}}, "ppo.epochs: expected an integer");
+  expect_error({{"ppo", {{"activation", "gelu"}}}}, "ppo.activation: expected one of \"tanh\", \"relu\", got \"gelu\"");
+  expect_error({{"ppo", {{"activation", 3}}}}, "ppo.activation: expected one of");
+  expect_error({{"ppo", {{"norm_adv", "yes"}}}}, "ppo.norm_adv: expected true or false, got \"yes\"");
+  expect_error({{"ppo", {{"hidden", 64}}}}, "ppo.hidden: expected an array of integers >= 1, got 64");
+  expect_error({{"ppo", {{"hidden", {64, 0}}}}}, "ppo.hidden[1]: expected an integer >= 1, got 0");
+  expect_error({{"ppo", {{"clp", 0.1}}}}, "ppo.clp: unknown key");
+  expect_error({{"ppo", json::object()}, {"extra", 1}}, "extra: unknown key");
+  expect_error(json::object(), "ppo: missing required object");
+  expect_error({{"ppo", 3}}, "ppo: expected an object, got 3");
+}
+
+TEST_CASE("config: required values and nested arrays of objects", "[config]") {
+  json j = {{"views", {{{"type", "identity"}}, {{"type", 7}}}}};
+  ConfigReader c(j);
+  auto views = c.objects("views");
+  REQUIRE(views.size() == 2);
+  REQUIRE(views[0].string("type", std::vector<std::string>{}) == "identity");
+  MVRL_REQUIRE_THROWS_CONTAINING(views[1].string("type", std::vector<std::string>{}),
+                                 "views[1].type: expected a string, got 7");
+  ConfigReader d(json{{"a", 1}});
+  MVRL_REQUIRE_THROWS_CONTAINING(d.number("b", Range::any()), "b: missing required number");
+}
+
+TEST_CASE("config: --set overrides apply with the same checks", "[config]") {
+  json j = {{"ppo", {{"clip", 0.2}}}};
+  mvrl::apply_override(j, "ppo.clip=0.3");
+  mvrl::apply_override(j, "ppo.activation=relu");  // bare word -> string
+  mvrl::apply_override(j, "ppo.hidden=[8,8]");
+  const Ppo p = read_ppo(j);
+  REQUIRE(p.clip == Approx(0.3));
+  REQUIRE(p.activation == "relu");
+  REQUIRE(p.hidden == std::vector<int64_t>{8, 8});
+
+  mvrl::apply_override(j, "ppo.clip=abc");
+  expect_error(j, "ppo.clip: expected a number in (0, 1], got \"abc\"");
+  json k = {{"ppo", {{"clip", 0.2}}}};
+  mvrl::apply_override(k, "ppo.typo=1");
+  expect_error(k, "ppo.typo: unknown key");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(k, "novalue"), "expected KEY.PATH=VALUE");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(k, "ppo.clip.x=1"), "ppo.clip is not an object, so it has no key \"x\"");
+}
+
+TEST_CASE("config: a broken JSON file names the file", "[config]") {
+  const std::string dir = mvrl_test::temp_dir("config");
+  const std::string f = dir + "/bad.json";
+  std::ofstream(f) << "{\"a\": 1,,}";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_json_file(f), f + ": invalid JSON");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_json_file(dir + "/missing.json"), "cannot open config file");
+}
