@@ -1,9 +1,15 @@
 add_library(mvrl_algorithms STATIC
   evaluation.cpp
+  gradient_step.cpp
   policy_learning.cpp
+  ppo/obs_adapter.cpp
+  ppo/ppo_agent.cpp
+  ppo/ppo_config.cpp
+  ppo/ppo_trainers.cpp
+  rl_math.cpp
   random_trainer.cpp
   trainer_registry.cpp
 )
 add_library(mvrl::algorithms ALIAS mvrl_algorithms)
-target_link_libraries(mvrl_algorithms PUBLIC mvrl::envs mvrl::core)
+target_link_libraries(mvrl_algorithms PUBLIC mvrl::models mvrl::envs mvrl::core)
 mvrl_reuse_torch_pch(mvrl_algorithms)

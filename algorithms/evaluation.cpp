@@ -28,9 +28,8 @@ double EvalResult::std_return() const {
   return std::sqrt(s / static_cast<double>(returns.size()));
 }
 
-EvalResult evaluate(Policy& policy, const EnvConfig& env, int view, int episodes, uint64_t seed,
-                    int num_envs, bool deterministic) {
-  const ViewSchedule schedule = view < 0 ? ViewSchedule::all() : ViewSchedule::fixed(view);
+EvalResult evaluate(Policy& policy, const EnvConfig& env, const ViewSchedule& schedule, int episodes,
+                    uint64_t seed, int num_envs, bool deterministic) {
   num_envs = std::max(1, std::min(num_envs, episodes));
   VecEnv vec([&] { return make_multi_view_env(env, schedule); }, num_envs, env.threads);
   EvalResult result;

@@ -15,11 +15,11 @@ struct EvalResult {
   double std_return() const;
 };
 
-// Runs `episodes` complete episodes on `num_envs` parallel copies whose
-// schedule shows the policy only `view` (-1: every view at once), seeded by
-// `seed`. Episodes are assigned to envs in order, so the result does not
-// depend on which env finishes first.
-EvalResult evaluate(Policy& policy, const EnvConfig& env, int view, int episodes, uint64_t seed,
-                    int num_envs, bool deterministic = true);
+// Runs `episodes` complete episodes on `num_envs` parallel copies of the env
+// under `schedule` (fixed(j): the policy sees only view j), seeded by `seed`.
+// Episodes are assigned to envs in order, so the result does not depend on
+// which env finishes first.
+EvalResult evaluate(Policy& policy, const EnvConfig& env, const ViewSchedule& schedule, int episodes,
+                    uint64_t seed, int num_envs, bool deterministic = true);
 
 }  // namespace mvrl

@@ -126,12 +126,14 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   run_config[method] = section.resolved();
 
   int64_t next_eval = 0, eval_index = 0;
+  json last_eval = json::object();
   const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
   if (!latest.empty()) {
     CheckpointReader ck(latest, "policy_learning");
     trainer->load(ck);
     next_eval = ck.counter("next_eval");
     eval_index = ck.counter("eval_index");
+    last_eval = ck.json_value("last_eval");
     ck.restore_torch_rng();
     truncate_scalars(run.scalars_file(), trainer->interactions());
     std::fprintf(stderr, "resuming %s from %s (%lld interactions)\n", dir.c_str(), latest.c_str(),
@@ -146,6 +148,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     trainer->save(ck);
     ck.add_counter("next_eval", next_eval);
     ck.add_counter("eval_index", eval_index);
+    ck.add_json("last_eval", last_eval);
     ck.add_torch_rng();
     ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(trainer->interactions()) + ".pt");
     keep_last_checkpoints(run.checkpoints_dir(), 2);
@@ -154,34 +157,37 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   const auto t0 = std::chrono::steady_clock::now();
   Progress progress(x.name + " " + method + " seed " + std::to_string(seed), x.total_interactions, "steps");
   int64_t last_ckpt = trainer->interactions();
-  json last_eval = json::object();
   const int nv = static_cast<int>(x.env.view_names.size());
-  bool stopped = false;
-  while (true) {
-    if (trainer->interactions() >= next_eval) {
-      double sum = 0;
-      for (int v = 0; v < nv; ++v) {
-        // The same test episodes at every evaluation, so curves compare like with like.
-        const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), 7777 + static_cast<uint64_t>(v));
-        EvalResult r = evaluate(trainer->policy_for_view(v), x.env, v, x.eval.episodes, eval_seed,
-                                x.eval.num_envs, x.eval.deterministic);
-        log.write(trainer->interactions(), "eval/return/" + x.env.view_names[static_cast<size_t>(v)], r.mean_return());
-        last_eval[x.env.view_names[static_cast<size_t>(v)]] = r.mean_return();
-        sum += r.mean_return();
-      }
-      log.write(trainer->interactions(), "eval/return/mean", sum / nv);
-      last_eval["mean"] = sum / nv;
-      ++eval_index;
-      next_eval = eval_index * x.eval.every;
-      progress.update(trainer->interactions(), "eval " + std::to_string(sum / nv));
+  auto evaluate_all = [&]() {
+    double sum = 0;
+    for (int v = 0; v < nv; ++v) {
+      // The same test episodes at every evaluation, so curves compare like with like.
+      const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), 7777 + static_cast<uint64_t>(v));
+      EvalResult r = evaluate(trainer->policy_for_view(v), x.env, trainer->eval_schedule(v), x.eval.episodes,
+                              eval_seed, x.eval.num_envs, x.eval.deterministic);
+      const std::string& name = x.env.view_names[static_cast<size_t>(v)];
+      log.write(trainer->interactions(), "eval/return/" + name, r.mean_return());
+      last_eval[name] = r.mean_return();
+      sum += r.mean_return();
     }
-    if (trainer->interactions() >= x.total_interactions) break;
+    log.write(trainer->interactions(), "eval/return/mean", sum / nv);
+    last_eval["mean"] = sum / nv;
+    ++eval_index;
+    next_eval = eval_index * x.eval.every;
+    progress.update(trainer->interactions(), "eval " + std::to_string(sum / nv));
+  };
+  // Order per chunk: train, evaluate when due, checkpoint when due. A resumed
+  // run restarts right after a checkpoint, so nothing is repeated or skipped.
+  if (latest.empty()) evaluate_all();
+  bool stopped = false;
+  while (trainer->interactions() < x.total_interactions) {
     if (stop_requested()) {
       stopped = true;
       break;
     }
     trainer->train_until(std::min(next_eval, x.total_interactions), log);
     progress.update(trainer->interactions());
+    if (trainer->interactions() >= next_eval || trainer->interactions() >= x.total_interactions) evaluate_all();
     if (x.checkpoint_every > 0 && trainer->interactions() - last_ckpt >= x.checkpoint_every) {
       checkpoint();
       last_ckpt = trainer->interactions();

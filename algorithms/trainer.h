@@ -24,6 +24,10 @@ class Trainer {
   virtual void train_until(int64_t target, ScalarWriter& log) = 0;
   // The policy that acts in `view` at test time (per-view agents differ).
   virtual Policy& policy_for_view(int view) = 0;
+  // How test episodes "in view j" are observed: by default only view j
+  // (the paper's per-view test); MV-MF trained on all views at once is
+  // tested with all views present (see docs/algorithms.md).
+  virtual ViewSchedule eval_schedule(int view) const { return ViewSchedule::fixed(view); }
   virtual void save(CheckpointWriter& ckpt) = 0;
   virtual void load(CheckpointReader& ckpt) = 0;
 };

@@ -7,11 +7,17 @@
 namespace mvrl {
 
 std::unique_ptr<Trainer> make_random_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_ppo_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mvmf_trainer(ConfigReader& section, const TrainerContext& ctx);
 
 namespace {
 
 std::map<std::string, TrainerFactory>& registry() {
-  static std::map<std::string, TrainerFactory> r = {{"random", make_random_trainer}};
+  static std::map<std::string, TrainerFactory> r = {
+      {"random", make_random_trainer},
+      {"ppo", make_ppo_trainer},
+      {"mv-mf", make_mvmf_trainer},
+  };
   return r;
 }
 

@@ -2,6 +2,7 @@ add_library(mvrl_envs STATIC
   cartpole.cpp
   env.cpp
   multi_view_env.cpp
+  pendulum.cpp
   registry.cpp
   space.cpp
   thread_pool.cpp

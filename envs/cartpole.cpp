@@ -18,9 +18,10 @@ Cartpole::Cartpole(const CartpoleOptions& options) {
   spec_.action_space = Space::discrete(2);
   spec_.max_episode_steps = options.max_episode_steps > 0 ? options.max_episode_steps : (v0 ? 200 : 500);
   spec_.reward_threshold = v0 ? 195.0 : 475.0;
-  // Scales seen under a random policy; used by the paper's normalised view.
+  // The scale of each element over the states a balancing policy visits
+  // (x within +-2.4, theta within +-0.21); the paper's normalised view uses it.
   spec_.obs_mean = {0.0f, 0.0f, 0.0f, 0.0f};
-  spec_.obs_std = {0.1f, 0.5f, 0.1f, 0.8f};
+  spec_.obs_std = {1.0f, 1.0f, 0.1f, 1.0f};
 }
 
 Vec Cartpole::observe() const {

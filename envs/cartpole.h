@@ -38,6 +38,8 @@ class Cartpole : public Env {
  protected:
   Vec do_reset() override;
   StepResult do_step(const Vec& action) override;
+  nlohmann::json save_dynamics() const override { return state(); }
+  void load_dynamics(const nlohmann::json& s) override { set_state(s.get<std::vector<double>>()); }
 
  private:
   Vec observe() const;

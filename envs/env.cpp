@@ -17,6 +17,31 @@ Vec Env::reset(std::optional<uint64_t> seed) {
   return do_reset();
 }
 
+nlohmann::json Env::save_dynamics() const {
+  throw std::logic_error(spec().id + ": this env cannot save its state (checkpoint/resume unsupported)");
+}
+
+void Env::load_dynamics(const nlohmann::json&) {
+  throw std::logic_error(spec().id + ": this env cannot load a saved state");
+}
+
+nlohmann::json Env::save_state() const {
+  return {{"dynamics", save_dynamics()}, {"rng", rng_.state()}, {"seeded", seeded_},
+          {"needs_reset", needs_reset_}, {"elapsed", elapsed_}};
+}
+
+void Env::load_state(const nlohmann::json& s) {
+  try {
+    load_dynamics(s.at("dynamics"));
+    rng_.set_state(s.at("rng").get<std::string>());
+    seeded_ = s.at("seeded").get<bool>();
+    needs_reset_ = s.at("needs_reset").get<bool>();
+    elapsed_ = s.at("elapsed").get<int64_t>();
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(spec().id + ": saved env state is malformed: " + e.what());
+  }
+}
+
 StepResult Env::step(const Vec& action) {
   if (needs_reset_)
     throw std::logic_error(spec().id + ": step() called " +

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core/mat.hpp>
 
 #include "core/rng.h"
@@ -58,6 +59,11 @@ class Env {
   virtual std::vector<double> state() const = 0;  // the hidden state
   virtual cv::Mat render() const { return {}; }   // RGB; empty when the env cannot draw
 
+  // Everything that determines the future (dynamics, RNG, step counter), so
+  // a resumed run continues exactly where a checkpoint was taken.
+  nlohmann::json save_state() const;
+  void load_state(const nlohmann::json& state);
+
   int64_t elapsed_steps() const { return elapsed_; }
   bool needs_reset() const { return needs_reset_; }
 
@@ -65,6 +71,10 @@ class Env {
   virtual Vec do_reset() = 0;
   virtual StepResult do_step(const Vec& action) = 0;  // sets terminated; the base sets truncated
   Rng& rng() { return rng_; }
+  // The env's own dynamic state for save_state(); envs that cannot save it
+  // keep the default, which throws (resume then is refused, not wrong).
+  virtual nlohmann::json save_dynamics() const;
+  virtual void load_dynamics(const nlohmann::json& state);
   // Box actions outside the bounds are clipped by the env (true) or rejected.
   virtual bool clips_actions() const { return true; }
 

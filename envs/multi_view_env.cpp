@@ -59,6 +59,36 @@ MultiViewStep MultiViewEnv::step(const Vec& action) {
   return out;
 }
 
+nlohmann::json MultiViewEnv::save_state() const {
+  nlohmann::json views = nlohmann::json::array(), rngs = nlohmann::json::array();
+  for (size_t j = 0; j < views_.size(); ++j) {
+    views.push_back(views_[j]->save_state());
+    rngs.push_back(view_rngs_[j].state());
+  }
+  return {{"env", env_->save_state()}, {"views", views}, {"view_rngs", rngs},
+          {"schedule_rng", schedule_rng_.state()}, {"t", t_}, {"seeded", seeded_}};
+}
+
+void MultiViewEnv::load_state(const nlohmann::json& s) {
+  try {
+    env_->load_state(s.at("env"));
+    const auto& views = s.at("views");
+    const auto& rngs = s.at("view_rngs");
+    if (views.size() != views_.size() || rngs.size() != views_.size())
+      throw std::invalid_argument("saved state has " + std::to_string(views.size()) + " views, this env has " +
+                                  std::to_string(views_.size()));
+    for (size_t j = 0; j < views_.size(); ++j) {
+      views_[j]->load_state(views[j]);
+      view_rngs_[j].set_state(rngs[j].get<std::string>());
+    }
+    schedule_rng_.set_state(s.at("schedule_rng").get<std::string>());
+    t_ = s.at("t").get<int64_t>();
+    seeded_ = s.at("seeded").get<bool>();
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument("saved multi-view env state is malformed: " + std::string(e.what()));
+  }
+}
+
 MultiViewObs MultiViewEnv::observe(const Vec& base) {
   const int n = num_views();
   MultiViewObs o;

@@ -66,6 +66,8 @@ class MultiViewEnv {
   const Env& env() const { return *env_; }
   const ViewSchedule& schedule() const { return schedule_; }
   void set_schedule(const ViewSchedule& s);
+  nlohmann::json save_state() const;  // env, views, every RNG stream
+  void load_state(const nlohmann::json& s);
 
  private:
   MultiViewObs observe(const Vec& base);

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "envs/cartpole.h"
+#include "envs/pendulum.h"
 
 namespace mvrl {
 
@@ -18,6 +19,13 @@ std::map<std::string, EnvFactory>& registry() {
          c.version = o.string("version", std::string("v0"), {"v0", "v1"});
          c.max_episode_steps = o.integer("max_episode_steps", 0, Range::at_least(0));
          return std::make_unique<Cartpole>(c);
+       }},
+      {"pendulum",
+       [](ConfigReader& o) -> std::unique_ptr<Env> {
+         PendulumOptions p;
+         p.gravity = o.number("gravity", 10.0, Range::positive());
+         p.max_episode_steps = o.integer("max_episode_steps", 200, Range::at_least(1));
+         return std::make_unique<Pendulum>(p);
        }},
   };
   return r;

@@ -19,6 +19,22 @@ void VecEnv::set_schedule(const ViewSchedule& s) {
   for (auto& e : envs_) e->set_schedule(s);
 }
 
+nlohmann::json VecEnv::save_state() const {
+  nlohmann::json envs = nlohmann::json::array();
+  for (const auto& e : envs_) envs.push_back(e->save_state());
+  return {{"envs", envs}, {"returns", returns_}, {"lengths", lengths_}};
+}
+
+void VecEnv::load_state(const nlohmann::json& s) {
+  const auto& envs = s.at("envs");
+  if (envs.size() != envs_.size())
+    throw std::invalid_argument("saved VecEnv state has " + std::to_string(envs.size()) + " envs, this one has " +
+                                std::to_string(envs_.size()));
+  for (size_t i = 0; i < envs_.size(); ++i) envs_[i]->load_state(envs[i]);
+  returns_ = s.at("returns").get<std::vector<double>>();
+  lengths_ = s.at("lengths").get<std::vector<int64_t>>();
+}
+
 VecObs VecEnv::allocate() const {
   VecObs o;
   const int64_t n = num_envs();

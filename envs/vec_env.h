@@ -58,6 +58,9 @@ class VecEnv {
   const EnvSpec& spec() const { return envs_.front()->spec(); }
   MultiViewEnv& env(int i) { return *envs_.at(static_cast<size_t>(i)); }
   void set_schedule(const ViewSchedule& s);
+  // Every env's state plus the running episode returns and lengths.
+  nlohmann::json save_state() const;
+  void load_state(const nlohmann::json& s);
 
  private:
   VecObs allocate() const;

@@ -56,6 +56,17 @@ Vec NormalizeView::observe(const Vec& x, Rng&) {
   return y;
 }
 
+nlohmann::json NormalizeView::save_state() const {
+  return {{"count", count_}, {"mean", count_mean_}, {"m2", m2_}};
+}
+
+void NormalizeView::load_state(const nlohmann::json& s) {
+  if (s.is_null()) return;
+  count_ = s.at("count").get<double>();
+  count_mean_ = s.at("mean").get<std::vector<double>>();
+  m2_ = s.at("m2").get<std::vector<double>>();
+}
+
 Space PadView::bind(const Space& input, const EnvSpec&) {
   require_box(input, "pad");
   if (input.shape.size() != 1) throw std::invalid_argument("pad view needs a 1-D Box, got " + input.describe());
@@ -103,6 +114,16 @@ std::unique_ptr<View> ComposeView::clone() const {
   std::vector<std::unique_ptr<View>> c;
   for (const auto& p : parts_) c.push_back(p->clone());
   return std::make_unique<ComposeView>(std::move(c), type_);
+}
+
+nlohmann::json ComposeView::save_state() const {
+  nlohmann::json parts = nlohmann::json::array();
+  for (const auto& p : parts_) parts.push_back(p->save_state());
+  return parts;
+}
+
+void ComposeView::load_state(const nlohmann::json& s) {
+  for (size_t i = 0; i < parts_.size() && i < s.size(); ++i) parts_[i]->load_state(s[i]);
 }
 
 std::unique_ptr<View> make_paper_noisy_view(NormalizeView::Options norm, int64_t dummy_dims,

@@ -24,6 +24,9 @@ class View {
   // Views are copied for every env of a VecEnv (state such as running
   // statistics is copied as it is).
   virtual std::unique_ptr<View> clone() const = 0;
+  // Internal state that evolves (running statistics); stateless views keep the defaults.
+  virtual nlohmann::json save_state() const { return nullptr; }
+  virtual void load_state(const nlohmann::json&) {}
 };
 
 // The base observation, unchanged.
@@ -50,6 +53,8 @@ class NormalizeView : public View {
   Space bind(const Space& input, const EnvSpec& env) override;
   Vec observe(const Vec& input, Rng&) override;
   std::unique_ptr<View> clone() const override { return std::make_unique<NormalizeView>(*this); }
+  nlohmann::json save_state() const override;
+  void load_state(const nlohmann::json& s) override;
 
  private:
   Options o_;
@@ -92,6 +97,8 @@ class ComposeView : public View {
   Space bind(const Space& input, const EnvSpec& env) override;
   Vec observe(const Vec& input, Rng& rng) override;
   std::unique_ptr<View> clone() const override;
+  nlohmann::json save_state() const override;
+  void load_state(const nlohmann::json& s) override;
 
  private:
   std::vector<std::unique_ptr<View>> parts_;

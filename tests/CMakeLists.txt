@@ -12,7 +12,11 @@ add_executable(mvrl_tests
   test_cartpole.cpp
   test_config.cpp
   test_experiment.cpp
+  test_models.cpp
+  test_pendulum.cpp
   test_plot.cpp
+  test_ppo.cpp
+  test_rl_math.cpp
   test_rng.cpp
   test_scalars.cpp
   test_vec_env.cpp

@@ -1,0 +1,30 @@
+#include "algorithms/gradient_step.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace mvrl {
+
+double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
+                     const std::vector<torch::Tensor>& parameters, GradientClip clip) {
+  const double value = loss.item<double>();
+  if (!std::isfinite(value))
+    throw std::runtime_error("non-finite loss (" + std::to_string(value) +
+                             "): stopping; the last good checkpoint is kept");
+  optimizer.zero_grad();
+  loss.backward();
+  if (clip.max_value > 0) torch::nn::utils::clip_grad_value_(parameters, clip.max_value);
+  double norm;
+  if (clip.max_norm > 0) {
+    norm = torch::nn::utils::clip_grad_norm_(parameters, clip.max_norm);
+  } else {
+    double sq = 0;
+    for (const auto& p : parameters)
+      if (p.grad().defined()) sq += p.grad().pow(2).sum().item<double>();
+    norm = std::sqrt(sq);
+  }
+  optimizer.step();
+  return norm;
+}
+
+}  // namespace mvrl

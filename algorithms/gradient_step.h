@@ -1,0 +1,22 @@
+// The one place where an algorithm's gradients become a parameter update:
+// zero, backward, (later: all-reduce across data-parallel ranks), clip, step.
+// Every algorithm calls this, so scaling out changes this file only.
+#pragma once
+
+#include <vector>
+
+#include <torch/torch.h>
+
+namespace mvrl {
+
+struct GradientClip {
+  double max_norm = 0.0;   // global L2 norm clip (0: off)
+  double max_value = 0.0;  // element-wise clip to [-v, v] (0: off)
+};
+
+// Returns the global gradient norm before clipping. Throws std::runtime_error
+// when the loss is not finite (the caller keeps its last good checkpoint).
+double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
+                     const std::vector<torch::Tensor>& parameters, GradientClip clip);
+
+}  // namespace mvrl

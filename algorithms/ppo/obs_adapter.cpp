@@ -1,0 +1,45 @@
+#include "algorithms/ppo/obs_adapter.h"
+
+namespace mvrl {
+
+namespace {
+std::vector<int64_t> dims(const std::vector<Space>& spaces) {
+  std::vector<int64_t> d;
+  for (const auto& s : spaces) d.push_back(s.flat_size());
+  return d;
+}
+}  // namespace
+
+ObservationAdapter ObservationAdapter::single(const std::vector<Space>& spaces, int view) {
+  ObservationAdapter a;
+  a.kind = Kind::SingleView;
+  a.view = view;
+  a.view_dims = dims(spaces);
+  return a;
+}
+
+ObservationAdapter ObservationAdapter::concat(const std::vector<Space>& spaces, bool indicator) {
+  ObservationAdapter a;
+  a.kind = Kind::Concat;
+  a.view_dims = dims(spaces);
+  a.indicator = indicator;
+  return a;
+}
+
+int64_t ObservationAdapter::dim() const {
+  if (kind == Kind::SingleView) return view_dims.at(static_cast<size_t>(view));
+  int64_t d = 0;
+  for (auto x : view_dims) d += x;
+  return d + (indicator ? static_cast<int64_t>(view_dims.size()) : 0);
+}
+
+torch::Tensor ObservationAdapter::encode(const VecObs& obs) const {
+  const int64_t n = obs.present.size(0);
+  if (kind == Kind::SingleView) return obs.views.at(static_cast<size_t>(view)).reshape({n, -1});
+  std::vector<torch::Tensor> parts;
+  for (const auto& v : obs.views) parts.push_back(v.reshape({n, -1}));
+  if (indicator) parts.push_back(obs.present.to(torch::kFloat32));
+  return torch::cat(parts, 1);
+}
+
+}  // namespace mvrl

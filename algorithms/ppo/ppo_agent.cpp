@@ -1,0 +1,285 @@
+#include "algorithms/ppo/ppo_agent.h"
+
+#include <cmath>
+
+#include "algorithms/gradient_step.h"
+#include "algorithms/rl_math.h"
+#include "core/device.h"
+
+namespace mvrl {
+
+struct PpoAgent::Rollout {
+  torch::Tensor obs, actions, log_probs, values, rewards, terminated, ended, next_values, starts;
+  std::vector<torch::Tensor> states;  // recurrent: actor_h, actor_c, critic_h, critic_c, each [T, N, H]
+  torch::Tensor advantages, returns;
+};
+
+PpoAgent::PpoAgent(const PpoConfig& c, ObservationAdapter adapter, std::unique_ptr<VecEnv> env,
+                   int64_t total_interactions, std::string tag, uint64_t seed)
+    : config_(c), adapter_(std::move(adapter)), env_(std::move(env)), tag_(std::move(tag)), policy_(*this) {
+  const Space& as = env_->action_space();
+  model_ = ActorCritic(ActorCriticOptions(adapter_.dim(), as.is_discrete() ? as.n : as.flat_size(), as.is_discrete())
+                           .hidden(c.hidden)
+                           .activation(c.activation)
+                           .shared_trunk(c.shared_trunk)
+                           .recurrent(c.recurrent)
+                           .lstm_hidden(c.lstm_hidden)
+                           .init_log_std(c.init_log_std)
+                           .state_dependent_std(c.state_dependent_std));
+  normalizer_ = ObsNormalizer(ObsNormalizerOptions(adapter_.dim()).clip(c.obs_clip));
+  model_->to(runtime_device());
+  normalizer_->to(runtime_device());
+  optimizer_ = std::make_unique<torch::optim::Adam>(model_->parameters(),
+                                                    torch::optim::AdamOptions(c.lr).eps(c.adam_eps));
+  total_updates_ = std::max<int64_t>(1, total_interactions / interactions_per_iteration());
+  obs_ = env_->reset(seed);
+  starts_ = torch::ones({env_->num_envs()}, torch::kBool);
+  state_ = model_->initial_state(env_->num_envs());
+}
+
+torch::Tensor PpoAgent::observe(const VecObs& obs, bool update_normalizer) {
+  torch::Tensor x = adapter_.encode(obs).to(runtime_device());
+  if (!config_.normalize_observations) return x;
+  if (update_normalizer) normalizer_->update(x);
+  return normalizer_->normalize(x);
+}
+
+int64_t PpoAgent::iterate(ScalarWriter& log, int64_t step_base) {
+  if (config_.anneal_lr) {
+    const double frac = 1.0 - static_cast<double>(updates_) / static_cast<double>(total_updates_);
+    for (auto& g : optimizer_->param_groups())
+      static_cast<torch::optim::AdamOptions&>(g.options()).lr(config_.lr * std::max(frac, 0.0));
+  }
+  Rollout r = collect(log, step_base);
+  const PpoStats stats = update(r);
+  ++updates_;
+  const int64_t step = step_base + interactions_per_iteration();
+  for (const auto& [k, v] : stats.values) log.write(step, tag_ + k, v);
+  return interactions_per_iteration();
+}
+
+PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
+  torch::NoGradGuard no_grad;
+  const int64_t T = config_.horizon, N = env_->num_envs();
+  const auto dev = runtime_device();
+  std::vector<torch::Tensor> obs, actions, logps, values, rewards, terms, ends, trunc_values, starts;
+  std::vector<std::vector<torch::Tensor>> states(4);
+  for (int64_t t = 0; t < T; ++t) {
+    const torch::Tensor x = observe(obs_, /*update_normalizer=*/true);
+    state_ = state_.reset_where(starts_.to(dev));
+    if (config_.recurrent) {
+      states[0].push_back(state_.actor_h);
+      states[1].push_back(state_.actor_c);
+      states[2].push_back(state_.critic_h);
+      states[3].push_back(state_.critic_c);
+    }
+    auto [dist, value] = model_->forward(x, config_.recurrent ? &state_ : nullptr);
+    const torch::Tensor action = dist.sample();
+    VecStep s = env_->step(action);
+
+    // A truncated episode's last state is not terminal: bootstrap from the
+    // value of its final observation (computed with the state it ended in).
+    torch::Tensor tv = torch::zeros({N}, torch::TensorOptions().device(dev));
+    const torch::Tensor trunc = s.truncated & ~s.terminated;
+    if (trunc.any().item<bool>()) {
+      RecurrentState after = state_;
+      tv = model_->value(observe(s.final_obs, false), config_.recurrent ? &after : nullptr) *
+           trunc.to(dev, torch::kFloat32);
+    }
+    obs.push_back(x);
+    actions.push_back(action);
+    logps.push_back(dist.log_prob(action));
+    values.push_back(value);
+    rewards.push_back(s.reward.to(dev));
+    terms.push_back(s.terminated.to(dev, torch::kFloat32));
+    const torch::Tensor ended = s.terminated | s.truncated;
+    ends.push_back(ended.to(dev, torch::kFloat32));
+    trunc_values.push_back(tv);
+    starts.push_back(starts_.to(dev));
+    for (const auto& e : s.episodes) {
+      const int64_t step = step_base + (t + 1) * N;
+      log.write(step, tag_ + "episode_return", e.ret);
+      log.write(step, tag_ + "episode_length", static_cast<double>(e.length));
+    }
+    obs_ = std::move(s.obs);
+    starts_ = ended;
+  }
+  Rollout r;
+  r.obs = torch::stack(obs);
+  r.actions = torch::stack(actions);
+  r.log_probs = torch::stack(logps);
+  r.values = torch::stack(values);
+  r.rewards = torch::stack(rewards);
+  r.terminated = torch::stack(terms);
+  r.ended = torch::stack(ends);
+  r.starts = torch::stack(starts);
+  for (auto& s : states)
+    if (!s.empty()) r.states.push_back(torch::stack(s));
+
+  // V(s_{t+1}) for every row: the next row's value, the final observation's
+  // value where truncated, and past the horizon the value of the current obs.
+  RecurrentState tail = state_.reset_where(starts_.to(dev));
+  const torch::Tensor last_value = model_->value(observe(obs_, false), config_.recurrent ? &tail : nullptr);
+  torch::Tensor next = torch::cat({r.values.slice(0, 1), last_value.unsqueeze(0)}, 0);
+  const torch::Tensor trunc_v = torch::stack(trunc_values);
+  r.next_values = torch::where(r.ended > 0, trunc_v, next);
+  r.advantages = gae_advantages(r.rewards, r.values, r.next_values, r.terminated, r.ended, config_.gamma,
+                                config_.gae_lambda)
+                     .to(dev);
+  r.returns = r.advantages + r.values;
+  return r;
+}
+
+torch::Tensor PpoAgent::minibatch_loss(const ActionDist& dist, const torch::Tensor& new_values, const Rollout& r,
+                                       const torch::Tensor& rows, std::map<std::string, double>& acc) {
+  // `rows` index the rollout flattened to [T*N] (time-major).
+  auto flat = [&](const torch::Tensor& x) { return x.reshape({-1}).index_select(0, rows); };
+  const torch::Tensor actions =
+      r.actions.dim() == 2 ? flat(r.actions) : r.actions.reshape({-1, r.actions.size(2)}).index_select(0, rows);
+  const torch::Tensor old_logp = flat(r.log_probs), old_values = flat(r.values), returns = flat(r.returns);
+  torch::Tensor adv = flat(r.advantages);
+  if (config_.normalize_advantages && adv.numel() > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+
+  const torch::Tensor logp = dist.log_prob(actions);
+  const torch::Tensor log_ratio = logp - old_logp;
+  const torch::Tensor ratio = log_ratio.exp();
+  const torch::Tensor pg_loss = ppo_policy_loss(log_ratio, adv, config_.clip);
+  const torch::Tensor v_loss =
+      ppo_value_loss(new_values, old_values, returns, config_.clip_value_loss ? config_.clip : 0.0);
+  const torch::Tensor entropy = dist.entropy().mean();
+  {
+    torch::NoGradGuard g;
+    acc["policy_loss"] += pg_loss.item<double>();
+    acc["value_loss"] += v_loss.item<double>();
+    acc["entropy"] += entropy.item<double>();
+    acc["approx_kl"] += ((ratio - 1) - log_ratio).mean().item<double>();
+    acc["clip_fraction"] += ((ratio - 1).abs() > config_.clip).to(torch::kFloat32).mean().item<double>();
+  }
+  return pg_loss - config_.entropy_coef * entropy + config_.value_coef * v_loss;
+}
+
+PpoStats PpoAgent::update(const Rollout& r) {
+  const int64_t T = config_.horizon, N = env_->num_envs(), M = T * N;
+  const auto dev = runtime_device();
+  std::map<std::string, double> acc;
+  int64_t minibatches = 0, epochs_run = 0;
+  double grad_norm = 0;
+  const auto params = model_->parameters();
+  for (int64_t epoch = 0; epoch < config_.epochs; ++epoch) {
+    double epoch_kl = 0;
+    int64_t epoch_mbs = 0;
+    if (!config_.recurrent) {
+      const torch::Tensor perm = torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
+      const torch::Tensor flat_obs = r.obs.reshape({M, -1});
+      for (int64_t start = 0; start < M; start += config_.minibatch_size) {
+        const torch::Tensor rows = perm.slice(0, start, std::min(M, start + config_.minibatch_size));
+        auto [dist, values] = model_->forward(flat_obs.index_select(0, rows));
+        const double kl_before = acc["approx_kl"];
+        const torch::Tensor loss = minibatch_loss(dist, values, r, rows, acc);
+        epoch_kl += acc["approx_kl"] - kl_before;
+        grad_norm += gradient_step(*optimizer_, loss, params, GradientClip{config_.max_grad_norm, 0.0});
+        ++minibatches;
+        ++epoch_mbs;
+      }
+    } else {
+      // Whole sequences of `bptt` steps per env, each starting from the
+      // LSTM state the rollout had there (truncated BPTT).
+      const int64_t L = config_.bptt, S = T / L, K = S * N;
+      const int64_t per_mb = std::max<int64_t>(1, config_.minibatch_size / L);
+      auto seq = [&](const torch::Tensor& x) {  // [T, N, ...] -> [L, S*N, ...]
+        std::vector<int64_t> shape{S, L, N};
+        for (int64_t d = 2; d < x.dim(); ++d) shape.push_back(x.size(d));
+        auto y = x.reshape(shape).transpose(0, 1);
+        std::vector<int64_t> out{L, K};
+        for (int64_t d = 2; d < x.dim(); ++d) out.push_back(x.size(d));
+        return y.reshape(out);
+      };
+      const torch::Tensor obs_seq = seq(r.obs), starts_seq = seq(r.starts);
+      std::vector<torch::Tensor> init;  // [K, H]: the state at each sequence's first step
+      for (const auto& s : r.states) init.push_back(s.reshape({S, L, N, -1}).select(1, 0).reshape({K, -1}));
+      // Row index of (t, k) in the time-major flattening of [T, N]: (s*L + t)*N + n with k = s*N + n.
+      const torch::Tensor k_idx = torch::arange(K, torch::TensorOptions().dtype(torch::kInt64).device(dev));
+      const torch::Tensor t_idx = torch::arange(L, torch::TensorOptions().dtype(torch::kInt64).device(dev));
+      const torch::Tensor perm = torch::randperm(K, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
+      for (int64_t start = 0; start < K; start += per_mb) {
+        const torch::Tensor ks = perm.slice(0, start, std::min(K, start + per_mb));
+        RecurrentState st{init[0].index_select(0, ks), init[1].index_select(0, ks), init[2].index_select(0, ks),
+                          init[3].index_select(0, ks)};
+        auto [dist, values] =
+            model_->forward_sequence(obs_seq.index_select(1, ks), starts_seq.index_select(1, ks), st);
+        const torch::Tensor s_of = ks.div(N, "floor"), n_of = ks.remainder(N);
+        const torch::Tensor rows = ((s_of.unsqueeze(0) * L + t_idx.unsqueeze(1)) * N + n_of.unsqueeze(0)).reshape({-1});
+        const double kl_before = acc["approx_kl"];
+        const torch::Tensor loss = minibatch_loss(dist, values, r, rows, acc);
+        epoch_kl += acc["approx_kl"] - kl_before;
+        grad_norm += gradient_step(*optimizer_, loss, params, GradientClip{config_.max_grad_norm, 0.0});
+        ++minibatches;
+        ++epoch_mbs;
+      }
+      (void)k_idx;
+    }
+    ++epochs_run;
+    if (config_.target_kl > 0 && epoch_kl / static_cast<double>(epoch_mbs) > config_.target_kl) break;
+  }
+  PpoStats stats;
+  for (const auto& [k, v] : acc) stats.values[k] = v / static_cast<double>(minibatches);
+  stats.values["grad_norm"] = grad_norm / static_cast<double>(minibatches);
+  stats.values["epochs"] = static_cast<double>(epochs_run);
+  stats.values["explained_variance"] = explained_variance(r.values.reshape({-1}), r.returns.reshape({-1}));
+  stats.values["lr"] = static_cast<torch::optim::AdamOptions&>(optimizer_->param_groups()[0].options()).lr();
+  return stats;
+}
+
+torch::Tensor PpoPolicy::act(const VecObs& obs, bool deterministic) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = agent_.observe(obs, /*update_normalizer=*/false);
+  if (agent_.config_.recurrent && (!state_.defined() || state_.actor_h.size(0) != x.size(0)))
+    state_ = agent_.model_->initial_state(x.size(0));
+  auto [dist, value] = agent_.model_->forward(x, agent_.config_.recurrent ? &state_ : nullptr);
+  (void)value;
+  return (deterministic ? dist.mode() : dist.sample()).to(torch::kCPU);
+}
+
+void PpoPolicy::episode_start(const torch::Tensor& starts) {
+  if (!agent_.config_.recurrent) return;
+  if (!state_.defined() || state_.actor_h.size(0) != starts.size(0))
+    state_ = agent_.model_->initial_state(starts.size(0));
+  else
+    state_ = state_.reset_where(starts.to(runtime_device()));
+}
+
+void PpoAgent::save(CheckpointWriter& ckpt, const std::string& prefix) {
+  ckpt.add_module(prefix + "model", *model_);
+  ckpt.add_module(prefix + "normalizer", *normalizer_);
+  ckpt.add_optimizer(prefix + "optimizer", *optimizer_);
+  ckpt.add_counter(prefix + "updates", updates_);
+  ckpt.add_json(prefix + "env", env_->save_state());
+  for (size_t j = 0; j < obs_.views.size(); ++j) ckpt.add_tensor(prefix + "obs." + std::to_string(j), obs_.views[j]);
+  ckpt.add_tensor(prefix + "obs.present", obs_.present);
+  ckpt.add_tensor(prefix + "obs.active", obs_.active);
+  ckpt.add_tensor(prefix + "starts", starts_);
+  if (state_.defined()) {
+    ckpt.add_tensor(prefix + "state.actor_h", state_.actor_h);
+    ckpt.add_tensor(prefix + "state.actor_c", state_.actor_c);
+    ckpt.add_tensor(prefix + "state.critic_h", state_.critic_h);
+    ckpt.add_tensor(prefix + "state.critic_c", state_.critic_c);
+  }
+}
+
+void PpoAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
+  const auto dev = runtime_device();
+  ckpt.load_module(prefix + "model", *model_);
+  ckpt.load_module(prefix + "normalizer", *normalizer_);
+  ckpt.load_optimizer(prefix + "optimizer", *optimizer_);
+  updates_ = ckpt.counter(prefix + "updates");
+  env_->load_state(ckpt.json_value(prefix + "env"));
+  for (size_t j = 0; j < obs_.views.size(); ++j) obs_.views[j] = ckpt.tensor(prefix + "obs." + std::to_string(j));
+  obs_.present = ckpt.tensor(prefix + "obs.present");
+  obs_.active = ckpt.tensor(prefix + "obs.active");
+  starts_ = ckpt.tensor(prefix + "starts");
+  if (state_.defined())
+    state_ = {ckpt.tensor(prefix + "state.actor_h").to(dev), ckpt.tensor(prefix + "state.actor_c").to(dev),
+              ckpt.tensor(prefix + "state.critic_h").to(dev), ckpt.tensor(prefix + "state.critic_c").to(dev)};
+}
+
+}  // namespace mvrl

@@ -1,0 +1,85 @@
+// One PPO agent: an actor-critic, its optimiser and observation normaliser,
+// and the VecEnv it collects from. iterate() is one PPO iteration: a rollout
+// of `horizon` steps on every actor without gradients, GAE, then `epochs`
+// passes of minibatch updates of the clipped objective. It reads top to
+// bottom in ppo_agent.cpp.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "algorithms/policy.h"
+#include "algorithms/ppo/obs_adapter.h"
+#include "algorithms/ppo/ppo_config.h"
+#include "core/checkpoint.h"
+#include "core/scalars.h"
+#include "models/actor_critic.h"
+#include "models/normalizer.h"
+
+namespace mvrl {
+
+class PpoAgent;
+
+// The agent's policy for test episodes: its own recurrent state, no
+// normaliser updates.
+class PpoPolicy : public Policy {
+ public:
+  explicit PpoPolicy(PpoAgent& agent) : agent_(agent) {}
+  torch::Tensor act(const VecObs& obs, bool deterministic) override;
+  void episode_start(const torch::Tensor& starts) override;
+
+ private:
+  PpoAgent& agent_;
+  RecurrentState state_;
+};
+
+struct PpoStats {
+  std::map<std::string, double> values;  // policy_loss, value_loss, entropy, approx_kl, ...
+};
+
+class PpoAgent {
+ public:
+  // `tag` prefixes this agent's scalars ("train/" or "train/<view>/").
+  PpoAgent(const PpoConfig& config, ObservationAdapter adapter, std::unique_ptr<VecEnv> env,
+           int64_t total_interactions, std::string tag, uint64_t seed);
+
+  // One rollout plus one update; logs train/* at `step_base` + its interactions.
+  // Returns the environment interactions it used.
+  int64_t iterate(ScalarWriter& log, int64_t step_base);
+
+  Policy& policy() { return policy_; }
+  int64_t interactions_per_iteration() const { return config_.horizon * env_->num_envs(); }
+  int64_t updates() const { return updates_; }
+
+  void save(CheckpointWriter& ckpt, const std::string& prefix);
+  void load(CheckpointReader& ckpt, const std::string& prefix);
+
+ private:
+  friend class PpoPolicy;
+  struct Rollout;
+
+  torch::Tensor observe(const VecObs& obs, bool update_normalizer);
+  Rollout collect(ScalarWriter& log, int64_t step_base);
+  PpoStats update(const Rollout& r);
+  // Losses of one minibatch, given the new distribution and values of its rows.
+  torch::Tensor minibatch_loss(const ActionDist& dist, const torch::Tensor& values, const Rollout& r,
+                               const torch::Tensor& rows, std::map<std::string, double>& acc);
+
+  PpoConfig config_;
+  ObservationAdapter adapter_;
+  std::unique_ptr<VecEnv> env_;
+  std::string tag_;
+  ActorCritic model_{nullptr};
+  ObsNormalizer normalizer_{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  PpoPolicy policy_;
+  int64_t total_updates_ = 1;
+  int64_t updates_ = 0;
+  // Where the next rollout starts.
+  VecObs obs_;
+  torch::Tensor starts_;  // bool [N]: obs_ begins an episode
+  RecurrentState state_;
+};
+
+}  // namespace mvrl

@@ -1,0 +1,48 @@
+// PPO hyperparameters. Defaults follow the paper's PPO table where it gives
+// one (gamma 0.99, lambda 0.95, Adam 3e-4, value coefficient 0.5, entropy 0);
+// its "clipping parameter 1e-5" cannot be a PPO clip range and is taken as
+// Adam's epsilon, with clip 0.2 (see docs/algorithms.md).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace mvrl {
+
+struct PpoConfig {
+  int64_t num_envs = 1;       // actors per agent
+  int64_t horizon = 2048;     // steps per actor per rollout
+  int64_t epochs = 10;
+  int64_t minibatch_size = 64;  // transitions (recurrent: rounded to whole sequences)
+  double lr = 3e-4;
+  double adam_eps = 1e-5;
+  bool anneal_lr = true;
+  double gamma = 0.99;
+  double gae_lambda = 0.95;
+  double clip = 0.2;
+  bool clip_value_loss = false;
+  double value_coef = 0.5;
+  double entropy_coef = 0.0;
+  bool normalize_advantages = true;
+  double max_grad_norm = 0.5;
+  double target_kl = 0.0;  // stop an update's epochs early past this KL (0: off)
+  bool normalize_observations = true;
+  double obs_clip = 10.0;
+  // Network.
+  std::vector<int64_t> hidden{64, 64};
+  std::string activation = "tanh";
+  bool shared_trunk = false;
+  double init_log_std = 0.0;
+  bool state_dependent_std = false;
+  // Recurrent policy and baseline over the history (paper section 3.1).
+  bool recurrent = false;
+  int64_t lstm_hidden = 64;
+  int64_t bptt = 32;  // sequence length for truncated backpropagation through time
+};
+
+// Reads the PPO keys of a method section (the caller reads its own keys and finishes it).
+PpoConfig read_ppo_config(ConfigReader& c);
+
+}  // namespace mvrl

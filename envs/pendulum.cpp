@@ -1,0 +1,66 @@
+#include "envs/pendulum.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+namespace mvrl {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+double angle_normalize(double x) { return std::fmod(std::fmod(x + kPi, 2 * kPi) + 2 * kPi, 2 * kPi) - kPi; }
+}  // namespace
+
+Pendulum::Pendulum(const PendulumOptions& o) : g_(o.gravity) {
+  spec_.id = "pendulum-v1";
+  spec_.observation_space = Space::box({3}, Vec{-1.0f, -1.0f, -8.0f}, Vec{1.0f, 1.0f, 8.0f});
+  spec_.action_space = Space::box({1}, -2.0f, 2.0f);
+  spec_.max_episode_steps = o.max_episode_steps;
+  spec_.reward_threshold = -200.0;  // a commonly used "solved" level; Gym defines none
+  spec_.obs_mean = {0.0f, 0.0f, 0.0f};
+  spec_.obs_std = {0.7f, 0.7f, 3.0f};
+}
+
+void Pendulum::set_state(const std::vector<double>& s) {
+  if (s.size() != 2) throw std::invalid_argument("pendulum: state must have 2 values (theta, theta_dot)");
+  th_ = s[0];
+  th_dot_ = s[1];
+}
+
+Vec Pendulum::observe() const {
+  return {static_cast<float>(std::cos(th_)), static_cast<float>(std::sin(th_)), static_cast<float>(th_dot_)};
+}
+
+Vec Pendulum::do_reset() {
+  th_ = rng().uniform(-kPi, kPi);
+  th_dot_ = rng().uniform(-1.0, 1.0);
+  return observe();
+}
+
+StepResult Pendulum::do_step(const Vec& action) {
+  const double u = std::clamp(static_cast<double>(action[0]), -kMaxTorque, kMaxTorque);
+  const double cost = std::pow(angle_normalize(th_), 2) + 0.1 * th_dot_ * th_dot_ + 0.001 * u * u;
+  double new_th_dot = th_dot_ + (3.0 * g_ / (2.0 * kLength) * std::sin(th_) + 3.0 / (kMass * kLength * kLength) * u) * kDt;
+  new_th_dot = std::clamp(new_th_dot, -kMaxSpeed, kMaxSpeed);
+  th_ = th_ + new_th_dot * kDt;
+  th_dot_ = new_th_dot;
+  StepResult r;
+  r.obs = observe();
+  r.reward = -cost;
+  return r;
+}
+
+cv::Mat Pendulum::render() const {
+  const int S = 500;
+  cv::Mat img(S, S, CV_8UC3, cv::Scalar(255, 255, 255));
+  const cv::Point c(S / 2, S / 2);
+  const double len = S * 0.4;
+  const cv::Point tip(static_cast<int>(c.x + len * std::sin(th_)), static_cast<int>(c.y - len * std::cos(th_)));
+  cv::line(img, c, tip, cv::Scalar(204, 77, 77), 20);
+  cv::circle(img, c, 6, cv::Scalar(0, 0, 0), cv::FILLED);
+  return img;
+}
+
+}  // namespace mvrl

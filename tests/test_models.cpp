@@ -1,0 +1,94 @@
+#include <cmath>
+
+#include "models/actor_critic.h"
+#include "models/distributions.h"
+#include "models/mlp.h"
+#include "models/normalizer.h"
+#include "test_helpers.h"
+
+using namespace mvrl;
+
+TEST_CASE("models: categorical log-probability and entropy match closed forms", "[models]") {
+  const auto probs = torch::tensor({{0.2, 0.3, 0.5}}, torch::kFloat64);
+  Categorical c(probs.log() + 7.0);  // unnormalised logits are normalised
+  REQUIRE(c.log_prob(torch::tensor({1}, torch::kInt64)).item<double>() == Approx(std::log(0.3)));
+  REQUIRE(c.entropy().item<double>() == Approx(1.0296530140645737));
+  REQUIRE(c.mode().item<int64_t>() == 2);
+  torch::manual_seed(0);
+  const auto samples = Categorical(probs.log().expand({20000, 3})).sample();
+  REQUIRE((samples == 2).to(torch::kFloat64).mean().item<double>() == Approx(0.5).margin(0.02));
+}
+
+TEST_CASE("models: Gaussian log-probability, entropy and KL match closed forms", "[models]") {
+  const auto mean = torch::tensor({{0.0, 1.0}}, torch::kFloat64);
+  const auto log_std = torch::tensor({0.0, std::log(2.0)}, torch::kFloat64);
+  DiagGaussian g(mean, log_std);
+  REQUIRE(g.log_prob(torch::tensor({{0.5, -1.0}}, torch::kFloat64)).item<double>() == Approx(-3.1560242469692907));
+  REQUIRE(g.entropy().item<double>() == Approx(3.5310242469692907));
+  // KL(N(0,1) || N(1, 2^2)) = log 2 + (1 + 1) / 8 - 1/2 per dimension.
+  DiagGaussian a(torch::zeros({1, 1}, torch::kFloat64), torch::zeros({1}, torch::kFloat64));
+  DiagGaussian b(torch::ones({1, 1}, torch::kFloat64), torch::full({1}, std::log(2.0), torch::kFloat64));
+  REQUIRE(a.kl(b).item<double>() == Approx(std::log(2.0) + 2.0 / 8.0 - 0.5));
+  REQUIRE(a.kl(a).item<double>() == Approx(0.0).margin(1e-12));
+}
+
+TEST_CASE("models: MLP shapes and orthogonal init", "[models]") {
+  Mlp m(MlpOptions(5, {32, 16}, 3).activation("relu").output_gain(0.01));
+  REQUIRE(m->forward(torch::randn({7, 5})).sizes() == torch::IntArrayRef({7, 3}));
+  REQUIRE(m->out_features() == 3);
+  const auto w = m->layers->ptr<torch::nn::LinearImpl>(0)->weight;  // [32, 5]: orthonormal columns * sqrt(2)
+  REQUIRE(torch::allclose(w.t().mm(w), 2.0 * torch::eye(5), 1e-4, 1e-4));
+  Mlp trunk(MlpOptions(5, {8}, 0));
+  REQUIRE(trunk->forward(torch::randn({2, 5})).sizes() == torch::IntArrayRef({2, 8}));
+  REQUIRE_THROWS(Mlp(MlpOptions(5, {8}, 1).activation("swish")));
+  auto copy = std::dynamic_pointer_cast<MlpImpl>(m->clone());
+  REQUIRE(torch::equal(copy->layers->ptr<torch::nn::LinearImpl>(0)->weight, w));
+}
+
+TEST_CASE("models: actor-critic shapes, feed-forward and recurrent", "[models]") {
+  for (bool recurrent : {false, true})
+    for (bool shared : {false, true}) {
+      ActorCritic ac(ActorCriticOptions(6, 2, /*discrete=*/false).recurrent(recurrent).shared_trunk(shared));
+      RecurrentState st = ac->initial_state(4);
+      REQUIRE(st.defined() == recurrent);
+      auto [dist, value] = ac->forward(torch::randn({4, 6}), recurrent ? &st : nullptr);
+      REQUIRE(dist.sample().sizes() == torch::IntArrayRef({4, 2}));
+      REQUIRE(value.sizes() == torch::IntArrayRef({4}));
+      auto [sd, sv] = ac->forward_sequence(torch::randn({5, 3, 6}), torch::zeros({5, 3}, torch::kBool),
+                                           ac->initial_state(3));
+      REQUIRE(sv.sizes() == torch::IntArrayRef({15}));
+      REQUIRE(sd.log_prob(torch::zeros({15, 2})).sizes() == torch::IntArrayRef({15}));
+    }
+  ActorCritic disc(ActorCriticOptions(4, 3, /*discrete=*/true));
+  auto [d, v] = disc->forward(torch::randn({2, 4}));
+  REQUIRE(d.sample().dtype() == torch::kInt64);
+  // Small output gain: the initial policy is close to uniform.
+  REQUIRE(d.entropy().mean().item<double>() == Approx(std::log(3.0)).margin(0.01));
+}
+
+TEST_CASE("models: a recurrent sequence equals stepping with resets", "[models]") {
+  torch::manual_seed(1);
+  ActorCritic ac(ActorCriticOptions(3, 2, true).recurrent(true));
+  const auto obs = torch::randn({4, 2, 3});
+  auto starts = torch::zeros({4, 2}, torch::kBool);
+  starts[2][1] = true;  // env 1 starts a new episode at t = 2
+  auto [seq_dist, seq_v] = ac->forward_sequence(obs, starts, ac->initial_state(2));
+  RecurrentState st = ac->initial_state(2);
+  for (int t = 0; t < 4; ++t) {
+    st = st.reset_where(starts[t]);
+    auto [d, v] = ac->forward(obs[t], &st);
+    REQUIRE(torch::allclose(v, seq_v.slice(0, t * 2, t * 2 + 2), 1e-5, 1e-6));
+  }
+}
+
+TEST_CASE("models: the observation normaliser tracks mean and variance", "[models]") {
+  ObsNormalizer n(ObsNormalizerOptions(2));
+  torch::manual_seed(0);
+  for (int i = 0; i < 50; ++i) n->update(torch::randn({100, 2}) * torch::tensor({2.0, 0.5}) + torch::tensor({3.0, -1.0}));
+  REQUIRE(n->mean[0].item<double>() == Approx(3.0).margin(0.05));
+  REQUIRE(n->mean[1].item<double>() == Approx(-1.0).margin(0.02));
+  REQUIRE(std::sqrt(n->var[0].item<double>()) == Approx(2.0).margin(0.05));
+  const auto z = n->normalize(torch::tensor({{3.0f, -1.0f}, {1000.0f, -1.0f}}));
+  REQUIRE(z[0][0].item<float>() == Approx(0.0).margin(0.05));
+  REQUIRE(z[1][0].item<float>() == Approx(10.0));  // clipped
+}
