@@ -36,6 +36,7 @@ struct Experiment {
   std::vector<std::string> methods;
   std::map<std::string, json> method_sections;  // raw, validated per run
   int64_t total_interactions = 0;
+  double env_threshold = 0;  // the env's reward threshold, or "solved_return"
   EvalConfig eval;
   int64_t checkpoint_every = 0;
   bool plot = true;
@@ -58,6 +59,7 @@ Experiment read_experiment(const json& config) {
   e.methods = c.strings("methods", {"random"}, trainer_methods());
   if (e.methods.empty()) c.fail("methods", "expected at least one method");
   e.total_interactions = c.integer("total_interactions", Range::at_least(1));
+  e.env_threshold = c.number("solved_return", make_env(e.env.name, e.env.options)->spec().reward_threshold);
   auto ev = c.object_or_empty("eval");
   e.eval.every = ev.integer("every", std::max<int64_t>(1, e.total_interactions / 10), Range::at_least(1));
   e.eval.episodes = static_cast<int>(ev.integer("episodes", 10, Range::closed(1, 100000)));
@@ -127,6 +129,8 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
 
   int64_t next_eval = 0, eval_index = 0;
   json last_eval = json::object();
+  int64_t solved_at = -1;
+  double solved_wall = -1, resumed_wall = 0;
   const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
   if (!latest.empty()) {
     CheckpointReader ck(latest, "policy_learning");
@@ -134,6 +138,9 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     next_eval = ck.counter("next_eval");
     eval_index = ck.counter("eval_index");
     last_eval = ck.json_value("last_eval");
+    solved_at = ck.counter("solved_at");
+    solved_wall = ck.json_value("solved_wall").get<double>();
+    resumed_wall = ck.json_value("wall_time").get<double>();
     ck.restore_torch_rng();
     truncate_scalars(run.scalars_file(), trainer->interactions());
     std::fprintf(stderr, "resuming %s from %s (%lld interactions)\n", dir.c_str(), latest.c_str(),
@@ -143,22 +150,29 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   }
   ScalarWriter log(run.scalars_file(), /*append=*/!latest.empty());
 
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   auto checkpoint = [&]() {
     CheckpointWriter ck("policy_learning");
     trainer->save(ck);
     ck.add_counter("next_eval", next_eval);
     ck.add_counter("eval_index", eval_index);
     ck.add_json("last_eval", last_eval);
+    ck.add_counter("solved_at", solved_at);
+    ck.add_json("solved_wall", solved_wall);
+    ck.add_json("wall_time", elapsed() + resumed_wall);
     ck.add_torch_rng();
     ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(trainer->interactions()) + ".pt");
     keep_last_checkpoints(run.checkpoints_dir(), 2);
   };
 
-  const auto t0 = std::chrono::steady_clock::now();
   Progress progress(x.name + " " + method + " seed " + std::to_string(seed), x.total_interactions, "steps");
   int64_t last_ckpt = trainer->interactions();
+  const int64_t resumed_from = trainer->interactions();
   const int nv = static_cast<int>(x.env.view_names.size());
+  double eval_seconds = 0;
   auto evaluate_all = [&]() {
+    const double e0 = elapsed();
     double sum = 0;
     for (int v = 0; v < nv; ++v) {
       // The same test episodes at every evaluation, so curves compare like with like.
@@ -172,9 +186,15 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     }
     log.write(trainer->interactions(), "eval/return/mean", sum / nv);
     last_eval["mean"] = sum / nv;
+    // The first evaluation at the env's "solved" return (CartPole-v0: 195).
+    if (solved_at < 0 && x.env_threshold != 0 && sum / nv >= x.env_threshold) {
+      solved_at = trainer->interactions();
+      solved_wall = elapsed() + resumed_wall;
+    }
     ++eval_index;
     next_eval = eval_index * x.eval.every;
     progress.update(trainer->interactions(), "eval " + std::to_string(sum / nv));
+    eval_seconds += elapsed() - e0;
   };
   // Order per chunk: train, evaluate when due, checkpoint when due. A resumed
   // run restarts right after a checkpoint, so nothing is repeated or skipped.
@@ -197,11 +217,22 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   progress.finish(stopped ? "stopped" : "eval " + (last_eval.contains("mean") ? last_eval["mean"].dump() : "-"));
   RunOutcome out;
   out.stopped = stopped;
+  // This session's training speed (rollouts + updates, evaluation excluded).
+  const int64_t start_interactions = resumed_from;
+  auto training_rate = [&](double seconds) {
+    return seconds > 0 ? static_cast<double>(trainer->interactions() - start_interactions) / seconds : 0.0;
+  };
   out.summary = {{"method", method},
                  {"seed", seed},
                  {"interactions", trainer->interactions()},
-                 {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
-                 {"final_eval_return", last_eval}};
+                 {"wall_time_s", elapsed() + resumed_wall},
+                 {"final_eval_return", last_eval},
+                 {"reward_threshold", x.env_threshold},
+                 {"eval_time_s", eval_seconds},
+                 {"training_interactions_per_s", training_rate(elapsed() - eval_seconds)},
+                 {"timing", trainer->timing()},
+                 {"solved_at_interactions", solved_at >= 0 ? json(solved_at) : json(nullptr)},
+                 {"solved_at_wall_time_s", solved_at >= 0 ? json(solved_wall) : json(nullptr)}};
   if (!stopped) write_json_atomic(run.summary_file(), out.summary);
   return out;
 }
@@ -252,9 +283,21 @@ int run_policy_learning(const ExperimentArgs& args) {
     mean /= static_cast<double>(finals.size());
     double var = 0;
     for (const auto& f : finals) var += std::pow(f.value("mean", 0.0) - mean, 2);
-    summary["methods"][m] = {{"final_eval_return_mean", mean},
+    std::vector<double> solved;
+    for (const auto& d : run_dirs)
+      if (d.rfind(root + "/" + m + "/", 0) == 0) {
+        const json rs = load_json_file(d + "/summary.json");
+        if (rs["solved_at_interactions"].is_number()) solved.push_back(rs["solved_at_interactions"].get<double>());
+      }
+    summary["methods"][m]["solved_seeds"] = solved.size();
+    if (!solved.empty()) {
+      double sm = 0;
+      for (double v : solved) sm += v;
+      summary["methods"][m]["solved_at_interactions_mean"] = sm / static_cast<double>(solved.size());
+    }
+    summary["methods"][m].update({{"final_eval_return_mean", mean},
                              {"final_eval_return_std", std::sqrt(var / static_cast<double>(finals.size()))},
-                             {"per_seed", finals}};
+                             {"per_seed", finals}});
   }
   if (x.plot) {
     PlotOptions opt;

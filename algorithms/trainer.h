@@ -28,6 +28,9 @@ class Trainer {
   // (the paper's per-view test); MV-MF trained on all views at once is
   // tested with all views present (see docs/algorithms.md).
   virtual ViewSchedule eval_schedule(int view) const { return ViewSchedule::fixed(view); }
+  // Where the time went (seconds in rollouts, updates, ...), for summary.json;
+  // kept out of scalars.csv so that stays identical across reruns.
+  virtual json timing() const { return json::object(); }
   virtual void save(CheckpointWriter& ckpt) = 0;
   virtual void load(CheckpointReader& ckpt) = 0;
 };

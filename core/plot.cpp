@@ -159,7 +159,7 @@ std::string plot_runs(const std::vector<std::string>& paths, const PlotOptions& 
   gp << "set output " << quote(output) << "\n";
   gp << "set multiplot layout " << rows << "," << cols
      << (opt.title.empty() ? "" : " title " + quote(opt.title) + " noenhanced") << "\n";
-  gp << "set key top left noenhanced\nset grid\nset style fill transparent solid 0.2 noborder\n";
+  gp << "set key bottom right noenhanced\nset grid\nset style fill transparent solid 0.2 noborder\n";
   if (opt.logx) gp << "set logscale x\n";
   for (size_t t = 0; t < n; ++t) {
     const std::string& tag = tag_order[t];

@@ -1,5 +1,6 @@
 #include "algorithms/ppo/ppo_agent.h"
 
+#include <chrono>
 #include <cmath>
 
 #include "algorithms/gradient_step.h"
@@ -50,8 +51,13 @@ int64_t PpoAgent::iterate(ScalarWriter& log, int64_t step_base) {
     for (auto& g : optimizer_->param_groups())
       static_cast<torch::optim::AdamOptions&>(g.options()).lr(config_.lr * std::max(frac, 0.0));
   }
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
   Rollout r = collect(log, step_base);
+  const auto t1 = clock::now();
   const PpoStats stats = update(r);
+  rollout_seconds_ += std::chrono::duration<double>(t1 - t0).count();
+  update_seconds_ += std::chrono::duration<double>(clock::now() - t1).count();
   ++updates_;
   const int64_t step = step_base + interactions_per_iteration();
   for (const auto& [k, v] : stats.values) log.write(step, tag_ + k, v);

@@ -52,6 +52,9 @@ class PpoAgent {
   int64_t interactions_per_iteration() const { return config_.horizon * env_->num_envs(); }
   int64_t updates() const { return updates_; }
 
+  double rollout_seconds() const { return rollout_seconds_; }
+  double update_seconds() const { return update_seconds_; }
+
   void save(CheckpointWriter& ckpt, const std::string& prefix);
   void load(CheckpointReader& ckpt, const std::string& prefix);
 
@@ -76,6 +79,7 @@ class PpoAgent {
   PpoPolicy policy_;
   int64_t total_updates_ = 1;
   int64_t updates_ = 0;
+  double rollout_seconds_ = 0, update_seconds_ = 0;
   // Where the next rollout starts.
   VecObs obs_;
   torch::Tensor starts_;  // bool [N]: obs_ begins an episode

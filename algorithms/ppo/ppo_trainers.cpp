@@ -17,6 +17,24 @@ std::unique_ptr<VecEnv> make_vec(const EnvConfig& env, const ViewSchedule& sched
                                   static_cast<int>(num_envs), env.threads);
 }
 
+json ppo_timing_one(const PpoAgent& a) {
+  return {{"rollout_s", a.rollout_seconds()},
+          {"update_s", a.update_seconds()},
+          {"updates", a.updates()},
+          {"seconds_per_update", a.updates() ? a.update_seconds() / static_cast<double>(a.updates()) : 0.0}};
+}
+
+json ppo_timing(const std::vector<std::unique_ptr<PpoAgent>>& agents) {
+  double r = 0, u = 0;
+  int64_t n = 0;
+  for (const auto& a : agents) {
+    r += a->rollout_seconds();
+    u += a->update_seconds();
+    n += a->updates();
+  }
+  return {{"rollout_s", r}, {"update_s", u}, {"updates", n}, {"seconds_per_update", n ? u / static_cast<double>(n) : 0.0}};
+}
+
 class PerViewPpoTrainer : public Trainer {
  public:
   PerViewPpoTrainer(const PpoConfig& cfg, const TrainerContext& ctx) {
@@ -41,6 +59,7 @@ class PerViewPpoTrainer : public Trainer {
   }
 
   Policy& policy_for_view(int view) override { return agents_.at(static_cast<size_t>(view))->policy(); }
+  json timing() const override { return ppo_timing(agents_); }
 
   void save(CheckpointWriter& ckpt) override {
     ckpt.add_counter("interactions", interactions_);
@@ -72,6 +91,7 @@ class MultiViewPpoTrainer : public Trainer {
     while (interactions_ < target) interactions_ += agent_->iterate(log, interactions_);
   }
   Policy& policy_for_view(int) override { return agent_->policy(); }
+  json timing() const override { return ppo_timing_one(*agent_); }
   ViewSchedule eval_schedule(int view) const override {
     return all_views_ ? ViewSchedule::all() : ViewSchedule::fixed(view);
   }
