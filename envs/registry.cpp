@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "envs/cartpole.h"
+#include "envs/pong/pong_env.h"
 
 namespace mvrl {
 
@@ -18,6 +19,20 @@ std::map<std::string, EnvFactory>& registry() {
          c.version = o.string("version", std::string("v0"), {"v0", "v1"});
          c.max_episode_steps = o.integer("max_episode_steps", 0, Range::at_least(0));
          return std::make_unique<Cartpole>(c);
+       }},
+      {"pong",
+       [](ConfigReader& o) -> std::unique_ptr<Env> {
+         PongOptions p;
+         p.obs = o.string("obs", std::string("raw"), {"raw", "preprocessed"});
+         p.frame_skip = static_cast<int>(o.integer("frame_skip", 4, Range::closed(1, 16)));
+         p.sticky_action_prob = o.number("sticky_action_prob", 0.0, Range::closed(0, 1));
+         p.noop_max = static_cast<int>(o.integer("noop_max", 3, Range::closed(0, 30)));
+         p.frame_cap = o.integer("frame_cap", 108000, Range::at_least(0));
+         p.max_episode_steps = o.integer("max_episode_steps", 0, Range::at_least(0));
+         p.game.points_to_win = static_cast<int>(o.integer("points_to_win", 21, Range::closed(1, 99)));
+         p.game.cpu_speed = o.number("cpu_speed", 2.0, Range::at_least(0));
+         p.game.cpu_rest_every = static_cast<int>(o.integer("cpu_rest_every", 8, Range::at_least(0)));
+         return std::make_unique<PongEnv>(p);
        }},
   };
   return r;

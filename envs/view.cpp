@@ -6,6 +6,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "envs/views/pong_views.h"
+
 namespace mvrl {
 
 namespace {
@@ -126,8 +128,8 @@ NormalizeView::Options read_normalize(ConfigReader& c) {
   return o;
 }
 
-std::map<std::string, ViewFactory>& registry() {
-  static std::map<std::string, ViewFactory> r = {
+std::map<std::string, ViewFactory> builtin_views() {
+  std::map<std::string, ViewFactory> r = {
       {"identity", [](ConfigReader&) { return std::make_unique<IdentityView>(); }},
       {"normalize", [](ConfigReader& c) { return std::make_unique<NormalizeView>(read_normalize(c)); }},
       {"pad",
@@ -154,6 +156,12 @@ std::map<std::string, ViewFactory>& registry() {
          return make_paper_noisy_view(norm, dims, static_cast<float>(value), noise);
        }},
   };
+  add_image_view_factories(r);  // image_* transforms and the paper's pong_* views
+  return r;
+}
+
+std::map<std::string, ViewFactory>& registry() {
+  static std::map<std::string, ViewFactory> r = builtin_views();
   return r;
 }
 

@@ -104,7 +104,9 @@ std::unique_ptr<View> make_paper_noisy_view(NormalizeView::Options norm, int64_t
                                             float dummy_value, double noise_std);
 
 // Factories by config "type". Built in: identity, normalize, pad,
-// gaussian_noise, compose, paper_noisy. The reader is positioned on the view's
+// gaussian_noise, compose, paper_noisy, the image transforms image_transpose,
+// image_hswap, image_invert, image_mirror, and the Pong views pong_preprocess,
+// pong_transposed, pong_hswapped, pong_inverse, pong_mirror (envs/views/). The reader is positioned on the view's
 // object; factories read their own keys (the caller reads "type" and "name").
 using ViewFactory = std::function<std::unique_ptr<View>(ConfigReader&)>;
 void register_view(const std::string& type, ViewFactory factory);

@@ -13,6 +13,8 @@ add_executable(mvrl_tests
   test_config.cpp
   test_experiment.cpp
   test_plot.cpp
+  test_pong_game.cpp
+  test_pong_views.cpp
   test_rng.cpp
   test_scalars.cpp
   test_vec_env.cpp
