@@ -2,8 +2,11 @@ add_library(mvrl_envs STATIC
   cartpole.cpp
   env.cpp
   multi_view_env.cpp
+  pong/collect.cpp
+  pong/dataset.cpp
   pong/game.cpp
   pong/pong_env.cpp
+  pong/sequence_loader.cpp
   registry.cpp
   space.cpp
   thread_pool.cpp

@@ -13,6 +13,7 @@ add_executable(mvrl_tests
   test_config.cpp
   test_experiment.cpp
   test_plot.cpp
+  test_pong_dataset.cpp
   test_pong_game.cpp
   test_pong_views.cpp
   test_rng.cpp
