@@ -1,6 +1,7 @@
 #include "envs/views/pong_views.h"
 
 #include <array>
+#include <cstring>
 #include <stdexcept>
 
 #include "envs/pong/game.h"
@@ -12,49 +13,68 @@ namespace {
 
 // Area resize 80 -> 64 as OpenCV's INTER_AREA computes it: output pixel o
 // averages the input interval [1.25 o, 1.25 (o + 1)), which always touches
-// exactly two input pixels. Separable, so one table serves rows and columns.
+// exactly two input pixels, with weights in fifths (4+1, 3+2, 2+3, 1+4).
+// Separable, so one table serves rows and columns; in integers, every Γo
+// value is exactly k / 25.
 struct AreaTap {
   int first;
-  float w0, w1;  // weights of pixels first and first + 1
+  int w0, w1;  // weights of pixels first and first + 1, in fifths
 };
 
 const std::array<AreaTap, kPreprocessedSize>& area_taps() {
+  static_assert(kSubsampled * 4 == kPreprocessedSize * 5, "the taps assume a 5:4 resize");
   static const std::array<AreaTap, kPreprocessedSize> taps = [] {
     std::array<AreaTap, kPreprocessedSize> t{};
-    const double scale = static_cast<double>(kSubsampled) / kPreprocessedSize;  // 1.25
     for (int o = 0; o < kPreprocessedSize; ++o) {
-      const double a = o * scale, b = (o + 1) * scale;
-      const int first = static_cast<int>(a);
-      const double w0 = (std::min<double>(first + 1, b) - a) / scale;
-      t[static_cast<size_t>(o)] = {first, static_cast<float>(w0), static_cast<float>(1.0 - w0)};
+      // In quarter-pixels the interval is [5 o, 5 o + 5); pixel i is [4 i, 4 i + 4).
+      const int a = 5 * o, first = a / 4, w0 = 4 * (first + 1) - a;  // quarters inside pixel `first`
+      t[static_cast<size_t>(o)] = {first, w0, 5 - w0};  // quarters of overlap = fifths of weight
     }
     return t;
   }();
   return taps;
 }
 
+const std::array<float, 26>& twenty_fifths() {
+  static const std::array<float, 26> v = [] {
+    std::array<float, 26> a{};
+    for (int k = 0; k <= 25; ++k) a[static_cast<size_t>(k)] = static_cast<float>(k) / 25.0f;
+    return a;
+  }();
+  return v;
+}
+
+bool is_object(const float* p) { return p[0] != kBackground.r || p[1] != kBackground.g || p[2] != kBackground.b; }
+
+bool is_object(const uint8_t* p) {
+  // One 4-byte load and compare instead of three (the 4th byte, the next
+  // pixel's red, is masked off; the crop never ends at the frame's last byte).
+  uint32_t v;
+  std::memcpy(&v, p, 4);
+  constexpr uint32_t background = kBackground.r | kBackground.g << 8 | kBackground.b << 16;
+  return (v & 0x00ffffffu) != background;  // little-endian, as the dataset format
+}
+
 template <typename Pixel>
 void preprocess_impl(const Pixel* rgb, float* out) {
   // Binarise every second pixel of the crop: rows 35, 37, ..., 193; columns 0, 2, ..., 158.
-  float bin[kSubsampled][kSubsampled];
+  uint8_t bin[kSubsampled][kSubsampled];
   for (int i = 0; i < kSubsampled; ++i) {
     const Pixel* row = rgb + static_cast<size_t>((kCropTop + 2 * i) * kWidth * kChannels);
-    for (int j = 0; j < kSubsampled; ++j) {
-      const Pixel* p = row + 2 * j * kChannels;
-      const bool background = p[0] == kBackground.r && p[1] == kBackground.g && p[2] == kBackground.b;
-      bin[i][j] = background ? 0.0f : 1.0f;
-    }
+    for (int j = 0; j < kSubsampled; ++j) bin[i][j] = is_object(row + 2 * j * kChannels) ? 1 : 0;
   }
   const auto& taps = area_taps();
-  float rows[kPreprocessedSize][kSubsampled];  // vertical pass
+  uint8_t rows[kPreprocessedSize][kSubsampled];  // vertical pass, in fifths
   for (int o = 0; o < kPreprocessedSize; ++o) {
     const AreaTap& t = taps[static_cast<size_t>(o)];
-    for (int j = 0; j < kSubsampled; ++j) rows[o][j] = t.w0 * bin[t.first][j] + t.w1 * bin[t.first + 1][j];
+    for (int j = 0; j < kSubsampled; ++j)
+      rows[o][j] = static_cast<uint8_t>(t.w0 * bin[t.first][j] + t.w1 * bin[t.first + 1][j]);
   }
+  const auto& value = twenty_fifths();
   for (int o = 0; o < kPreprocessedSize; ++o)
     for (int q = 0; q < kPreprocessedSize; ++q) {
       const AreaTap& t = taps[static_cast<size_t>(q)];
-      out[o * kPreprocessedSize + q] = t.w0 * rows[o][t.first] + t.w1 * rows[o][t.first + 1];
+      out[o * kPreprocessedSize + q] = value[static_cast<size_t>(t.w0 * rows[o][t.first] + t.w1 * rows[o][t.first + 1])];
     }
 }
 
