@@ -1,9 +1,13 @@
 // mvrl_env: look at and measure the envs.
 //   mvrl_env rollout --env NAME --seed S --steps N [--actions FILE] --out traj.csv
 //   mvrl_env bench   --env NAME [--num-envs N] [--steps S] [--threads T]
-// Both take [--env-config FILE] (an "env" section as in experiment configs)
+//   mvrl_env frames  --env pong [--views all|original,mirror,...] --steps N --out DIR
+// All take [--env-config FILE] (an "env" section as in experiment configs)
 // and [--option KEY=VALUE] (env options); the default views are the paper's
-// two: the original observation and the normalised + 2 dummy + noise 0.1 one.
+// two: the original observation and the normalised + 2 dummy + noise 0.1 one
+// (for Pong: --views, default "all", the five image views of appendix C.1).
+#include <malloc.h>
+
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -12,8 +16,16 @@
 
 #include "core/cli.h"
 #include "core/device.h"
+#include "core/progress.h"
+#include "core/run_dir.h"
+#include "envs/pong/pong_env.h"
 #include "envs/registry.h"
 #include "envs/vec_env.h"
+#include "envs/views/pong_views.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 namespace {
 
@@ -22,10 +34,12 @@ using namespace mvrl;
 const char* kUsage =
     "usage: mvrl_env rollout --env NAME --seed S [--steps N] [--actions FILE] --out traj.csv\n"
     "       mvrl_env bench   --env NAME [--num-envs N] [--steps S] [--threads T]\n"
-    "options for both: --env-config FILE (an \"env\" config section), --option KEY=VALUE (env option)";
+    "       mvrl_env frames  --env pong [--views all|NAME,NAME...] --steps N --out DIR [--seed S]\n"
+    "options for all: --env-config FILE (an \"env\" config section), --option KEY=VALUE (env option),\n"
+    "  --views (Pong: all, or a comma list of original, transposed, hswapped, inverse, mirror)";
 
 struct Args {
-  std::string command, env = "cartpole", env_config, actions, out;
+  std::string command, env = "cartpole", env_config, actions, out, views = "all";
   std::vector<std::string> options;
   uint64_t seed = 0;
   int64_t steps = -1;
@@ -53,7 +67,7 @@ Args parse(int argc, char** argv) {
     std::puts(kUsage);
     std::exit(0);
   }
-  if (a.command != "rollout" && a.command != "bench")
+  if (a.command != "rollout" && a.command != "bench" && a.command != "frames")
     throw std::invalid_argument("unknown command \"" + a.command + "\"\n" + kUsage);
   for (int i = 2; i < argc; ++i) {
     const std::string f = argv[i];
@@ -68,6 +82,7 @@ Args parse(int argc, char** argv) {
     else if (f == "--steps") a.steps = parse_int(f, value(), 1);
     else if (f == "--actions") a.actions = value();
     else if (f == "--out") a.out = value();
+    else if (f == "--views") a.views = value();
     else if (f == "--num-envs") a.num_envs = static_cast<int>(parse_int(f, value(), 1));
     else if (f == "--threads") a.threads = static_cast<int>(parse_int(f, value(), 1));
     else throw std::invalid_argument("unknown option " + f + "\n" + kUsage);
@@ -75,11 +90,29 @@ Args parse(int argc, char** argv) {
   return a;
 }
 
+// "all" or "original,mirror" -> the view objects of an env section.
+json pong_views_json(const std::string& list) {
+  std::vector<std::string> names;
+  std::stringstream ss(list);
+  for (std::string n; std::getline(ss, n, ',');)
+    if (!n.empty()) names.push_back(n);
+  if (names.empty()) throw std::invalid_argument("--views: expected \"all\" or a comma list of view names");
+  json views = json::array();
+  try {
+    for (const auto& [name, type] : pong::paper_view_types(names)) views.push_back({{"name", name}, {"type", type}});
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--views: ") + e.what());
+  }
+  return views;
+}
+
 EnvConfig env_config(const Args& a) {
   json section;
   if (!a.env_config.empty()) {
     section = load_json_file(a.env_config);
     if (section.contains("env")) section = section["env"];
+  } else if (a.env == "pong") {
+    section = {{"name", a.env}, {"views", pong_views_json(a.views)}};
   } else {
     section = {{"name", a.env},
                {"views", json::array({json{{"name", "original"}, {"type", "identity"}},
@@ -170,9 +203,12 @@ int rollout(const Args& a) {
   return 0;
 }
 
+int bench_pong(const Args& a, const EnvConfig& cfg);
+
 int bench(const Args& a) {
   init_runtime(1, "cpu");
   EnvConfig cfg = env_config(a);
+  if (cfg.name == "pong") return bench_pong(a, cfg);
   const int64_t steps = a.steps > 0 ? a.steps : 200000;
   using clock = std::chrono::steady_clock;
   // Single env, the plain Env interface (no views), resets included.
@@ -222,8 +258,162 @@ int bench(const Args& a) {
   return 0;
 }
 
+// Pong's throughput: the game alone (emulated frames), a single env giving
+// the raw frame or Γo, and a VecEnv with the configured views on a Γo base.
+int bench_pong(const Args& a, const EnvConfig& cfg) {
+  using clock = std::chrono::steady_clock;
+  const int64_t steps = a.steps > 0 ? a.steps : 50000;
+  const int frame_skip = cfg.options.value("frame_skip", 4);
+  auto seconds_since = [](clock::time_point t0) { return std::chrono::duration<double>(clock::now() - t0).count(); };
+  double game_fps;
+  {
+    pong::PongGame game;
+    Rng rng(1), actions(2);
+    game.reset(rng);
+    const int64_t frames = steps * frame_skip;
+    const auto t0 = clock::now();
+    for (int64_t t = 0; t < frames; ++t) {
+      game.step(static_cast<int>(actions.integer(6)), rng);
+      if (game.game_over()) game.reset(rng);
+    }
+    game_fps = frames / seconds_since(t0);
+  }
+  auto single = [&](const std::string& obs) {
+    json options = cfg.options;
+    options["obs"] = obs;
+    auto env = make_env("pong", options);
+    Rng rng(1);
+    env->reset(a.seed);
+    const auto t0 = clock::now();
+    for (int64_t t = 0; t < steps; ++t) {
+      StepResult r = env->step({static_cast<float>(rng.integer(6))});
+      if (r.terminated || r.truncated) env->reset();
+    }
+    return steps / seconds_since(t0);
+  };
+  const double raw_sps = single("raw"), pre_sps = single("preprocessed");
+  const int64_t iters = std::max<int64_t>(1, steps / a.num_envs);
+  const torch::Tensor actions = torch::randint(6, {iters, a.num_envs}, torch::kInt64);
+  auto vec_steps_per_s = [&](const EnvConfig& c) {
+    VecEnv vec([&] { return make_multi_view_env(c); }, a.num_envs, a.threads);
+    vec.reset(a.seed);
+    const auto t0 = clock::now();
+    for (int64_t t = 0; t < iters; ++t) vec.step(actions[t]);
+    return iters * a.num_envs / seconds_since(t0);
+  };
+  // The configured views on a Γo base, and the raw frame itself as the one view.
+  EnvConfig vcfg = cfg;
+  vcfg.options["obs"] = "preprocessed";
+  const double vec_sps = vec_steps_per_s(vcfg);
+  EnvConfig rcfg = cfg;
+  rcfg.options["obs"] = "raw";
+  rcfg.views = json::array({json{{"type", "identity"}}});
+  rcfg.view_names = {"raw"};
+  const double vec_raw_sps = vec_steps_per_s(rcfg);
+  const int64_t views = static_cast<int64_t>(vcfg.view_names.size());
+  json line = {
+      {"env", "pong"},
+      {"steps", steps},
+      {"frame_skip", frame_skip},
+      {"game_only_emulated_frames_per_s", std::round(game_fps)},
+      {"single_env_raw", {{"steps_per_s", std::round(raw_sps)}, {"emulated_frames_per_s", std::round(raw_sps * frame_skip)}}},
+      {"single_env_preprocessed",
+       {{"steps_per_s", std::round(pre_sps)}, {"emulated_frames_per_s", std::round(pre_sps * frame_skip)}}},
+      {"vec_env",
+       {{"num_envs", a.num_envs},
+        {"threads", a.threads},
+        {"views", views},
+        {"steps_per_s", std::round(vec_sps)},
+        {"emulated_frames_per_s", std::round(vec_sps * frame_skip)},
+        {"view_frames_64x64_per_s", std::round(vec_sps * views)}}},
+      {"vec_env_raw",
+       {{"num_envs", a.num_envs},
+        {"threads", a.threads},
+        {"steps_per_s", std::round(vec_raw_sps)},
+        {"emulated_frames_per_s", std::round(vec_raw_sps * frame_skip)}}}};
+  std::cout << line.dump() << std::endl;
+  return 0;
+}
+
+// One picture per step: the raw game, then every view at 3x, labelled (like
+// the paper's figure of Pong variants); and the raw game as a video.
+cv::Mat side_by_side(const cv::Mat& raw_rgb, const MultiViewObs& obs, const MultiViewEnv& env) {
+  const int scale = 3, gap = 8, label = 22;
+  int width = gap + raw_rgb.cols + gap, height = raw_rgb.rows;
+  for (const auto& s : env.view_spaces()) {
+    width += static_cast<int>(s.shape[2]) * scale + gap;
+    height = std::max(height, static_cast<int>(s.shape[1]) * scale);
+  }
+  cv::Mat canvas(label + height + gap, width, CV_8UC3, cv::Scalar(48, 48, 48));
+  cv::Mat raw_bgr;
+  cv::cvtColor(raw_rgb, raw_bgr, cv::COLOR_RGB2BGR);
+  raw_bgr.copyTo(canvas(cv::Rect(gap, label, raw_rgb.cols, raw_rgb.rows)));
+  auto text = [&](const std::string& t, int x) {
+    cv::putText(canvas, t, {x, label - 7}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(235, 235, 235), 1, cv::LINE_AA);
+  };
+  text("raw 210x160", gap);
+  int x = gap + raw_rgb.cols + gap;
+  for (int j = 0; j < env.num_views(); ++j) {
+    const auto& s = env.view_spaces()[static_cast<size_t>(j)];
+    const int h = static_cast<int>(s.shape[1]), w = static_cast<int>(s.shape[2]);
+    cv::Mat v(h, w, CV_32F, const_cast<float*>(obs.views[static_cast<size_t>(j)].data()));
+    cv::Mat v8, big, big3;
+    v.convertTo(v8, CV_8U, 255.0);
+    cv::resize(v8, big, cv::Size(w * scale, h * scale), 0, 0, cv::INTER_NEAREST);
+    cv::cvtColor(big, big3, cv::COLOR_GRAY2BGR);
+    big3.copyTo(canvas(cv::Rect(x, label, big3.cols, big3.rows)));
+    text(env.view_names()[static_cast<size_t>(j)], x);
+    x += big3.cols + gap;
+  }
+  return canvas;
+}
+
+int frames(const Args& a) {
+  if (a.out.empty()) throw std::invalid_argument("frames: --out DIR is required");
+  EnvConfig cfg = env_config(a);
+  if (cfg.name != "pong") throw std::invalid_argument("frames: only --env pong has image views");
+  auto env = make_multi_view_env(cfg);
+  for (const auto& s : env->view_spaces())
+    if (s.shape.size() != 3 || s.shape[0] != 1)
+      throw std::invalid_argument("frames: every view must be a [1, H, W] image, got " + s.describe());
+  const int64_t steps = a.steps > 0 ? a.steps : 200;
+  make_dirs(a.out);
+  const std::string video_file = a.out + "/pong.avi";
+  // 15 observations a second = real time at frame skip 4 (60 Hz); doubled in size for viewing.
+  cv::VideoWriter video(video_file, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0,
+                        cv::Size(2 * pong::kWidth, 2 * pong::kHeight));
+  if (!video.isOpened()) throw std::runtime_error("frames: cannot write " + video_file + " (OpenCV MJPG writer)");
+  Rng rng(derive_seed(a.seed, 424242));
+  MultiViewObs obs = env->reset(a.seed);
+  Progress progress("frames", steps, "frames");
+  for (int64_t t = 0; t < steps; ++t) {
+    const cv::Mat raw = env->env().render();
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame_%05lld.png", static_cast<long long>(t));
+    if (!cv::imwrite(a.out + name, side_by_side(raw, obs, *env)))
+      throw std::runtime_error("frames: cannot write " + a.out + name);
+    cv::Mat bgr, big;
+    cv::cvtColor(raw, bgr, cv::COLOR_RGB2BGR);
+    cv::resize(bgr, big, cv::Size(2 * pong::kWidth, 2 * pong::kHeight), 0, 0, cv::INTER_NEAREST);
+    video.write(big);
+    MultiViewStep s = env->step({static_cast<float>(rng.integer(6))});
+    obs = s.terminated || s.truncated ? env->reset() : s.obs;
+    progress.update(t + 1);
+  }
+  progress.finish();
+  video.release();
+  std::fprintf(stderr, "wrote %lld PNG frames and %s\n", static_cast<long long>(steps), video_file.c_str());
+  return 0;
+}
+
 int body(int argc, char** argv) {
   const Args a = parse(argc, argv);
+  // VecEnv returns fresh output tensors every step; with glibc's default
+  // mmap threshold each one is a new mapping and its pages fault in again
+  // (5x slower for Pong's five 64x64 views). Keep freed memory for reuse.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  if (a.command == "frames") return frames(a);
   return a.command == "rollout" ? rollout(a) : bench(a);
 }
 

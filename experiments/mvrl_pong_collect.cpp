@@ -2,6 +2,8 @@
 // Collects the Pong dataset for model learning (paper appendix C.1): a random
 // policy over many episodes, Γo frames streamed to DIR/dataset.mvds (default
 // DIR: runs/<name>), with DIR/config.json and, at the end, DIR/summary.json.
+#include <malloc.h>
+
 #include <cstdio>
 
 #include "core/cli.h"
@@ -15,6 +17,11 @@ const char* kUsage = "usage: mvrl_pong_collect CONFIG.json [--set KEY.PATH=VALUE
 
 int body(int argc, char** argv) {
   using namespace mvrl;
+  // VecEnv returns fresh output tensors every step; with glibc's default
+  // mmap threshold each one is a new mapping and its pages fault in again
+  // (5x slower for Pong's five 64x64 views). Keep freed memory for reuse.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   const ExperimentArgs args = parse_experiment_args(argc, argv, kUsage);
   if (!args.resume.empty()) throw std::invalid_argument("--resume: a collection restarts; a killed one's file stays readable");
   const json config = load_experiment_config(args);
