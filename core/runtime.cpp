@@ -1,4 +1,5 @@
 #include <dlfcn.h>
+#include <malloc.h>
 
 #include <stdexcept>
 #include <thread>
@@ -21,6 +22,15 @@ void set_blas_threads(int n) {
   using SetThreads = void (*)(int);
   if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
     f(n);
+}
+
+// VecEnv and the learners create fresh tensors every step; with glibc's
+// default mmap threshold each large one is a new mapping whose pages fault in
+// again (measured 5x slower for Pong's five 64x64 views). Keep freed memory
+// in the heap for reuse instead.
+void tune_allocator() {
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
 }
 
 }  // namespace
@@ -57,6 +67,7 @@ RuntimeInfo init_runtime(int threads, const std::string& device) {
     throw std::invalid_argument("device: expected \"cpu\", \"cuda\", \"cuda:N\" or \"auto\", got \"" +
                                 device + "\"");
   }
+  tune_allocator();
   torch::set_num_threads(info.threads);
   set_blas_threads(info.threads);
   state() = info;

@@ -17,6 +17,9 @@ add_executable(mvrl_tests
   test_plot.cpp
   test_ppo.cpp
   test_rl_math.cpp
+  test_pong_dataset.cpp
+  test_pong_game.cpp
+  test_pong_views.cpp
   test_rng.cpp
   test_scalars.cpp
   test_vec_env.cpp
