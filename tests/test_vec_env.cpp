@@ -77,3 +77,29 @@ TEST_CASE("vec_env: episode returns and lengths, bad action shapes are errors", 
   MVRL_REQUIRE_THROWS_CONTAINING(vec.step(torch::full({3}, 5, torch::kInt64)), "bad action");
   REQUIRE(vec.view_spaces()[1].flat_size() == 6);
 }
+
+TEST_CASE("vec_env: every env saves and restores its full state mid-episode", "[vec_env]") {
+  for (const std::string name : {"cartpole", "pendulum", "pong"}) {
+    json j = {{"name", name}, {"views", {{{"name", "a"}, {"type", name == "pong" ? "pong_preprocess" : "paper_noisy"}}}}};
+    if (name == "pong") j["options"] = {{"sticky_action_prob", 0.25}};
+    ConfigReader r(j, "env");
+    const EnvConfig cfg = read_env_config(r);
+    VecEnv a([&] { return make_multi_view_env(cfg); }, 2, 1), b([&] { return make_multi_view_env(cfg); }, 2, 1);
+    a.reset(4);
+    const Space& as = a.action_space();
+    torch::manual_seed(0);
+    auto act = [&] {
+      return as.is_discrete() ? torch::randint(as.n, {2}, torch::kInt64) : torch::rand({2, as.flat_size()}) * 4 - 2;
+    };
+    for (int t = 0; t < 37; ++t) a.step(act());
+    b.load_state(json::parse(a.save_state().dump()));  // through text, as in a checkpoint
+    for (int t = 0; t < 300; ++t) {
+      const torch::Tensor u = act();
+      VecStep sa = a.step(u), sb = b.step(u);
+      INFO(name << " step " << t);
+      REQUIRE(torch::equal(sa.obs.views[0], sb.obs.views[0]));
+      REQUIRE(torch::equal(sa.reward, sb.reward));
+      REQUIRE(sa.episodes.size() == sb.episodes.size());
+    }
+  }
+}

@@ -65,4 +65,40 @@ cv::Mat PongEnv::render() const {
   return img;
 }
 
+nlohmann::json PongEnv::save_dynamics() const {
+  const pong::GameState& g = game_.state();
+  return {{"ball", {g.ball_x, g.ball_y, g.ball_vx, g.ball_vy}},
+          {"ball_visible", g.ball_visible},
+          {"serve_timer", g.serve_timer},
+          {"serve_direction", g.serve_direction},
+          {"paddles", {g.cpu_y, g.player_y}},
+          {"paddle_pot", g.paddle_pot},
+          {"scores", {g.cpu_score, g.player_score}},
+          {"frame", g.frame},
+          {"previous_action", previous_action_}};
+}
+
+void PongEnv::load_dynamics(const nlohmann::json& s) {
+  pong::GameState& g = game_.mutable_state();
+  const auto ball = s.at("ball").get<std::vector<double>>();
+  const auto paddles = s.at("paddles").get<std::vector<double>>();
+  const auto scores = s.at("scores").get<std::vector<int>>();
+  if (ball.size() != 4 || paddles.size() != 2 || scores.size() != 2)
+    throw std::invalid_argument("pong: saved state has the wrong number of values");
+  g.ball_x = ball[0];
+  g.ball_y = ball[1];
+  g.ball_vx = ball[2];
+  g.ball_vy = ball[3];
+  g.ball_visible = s.at("ball_visible").get<bool>();
+  g.serve_timer = s.at("serve_timer").get<int>();
+  g.serve_direction = s.at("serve_direction").get<int>();
+  g.cpu_y = paddles[0];
+  g.player_y = paddles[1];
+  g.paddle_pot = s.at("paddle_pot").get<int32_t>();
+  g.cpu_score = scores[0];
+  g.player_score = scores[1];
+  g.frame = s.at("frame").get<int64_t>();
+  previous_action_ = s.at("previous_action").get<int>();
+}
+
 }  // namespace mvrl

@@ -48,6 +48,8 @@ class PongEnv : public Env {
  protected:
   Vec do_reset() override;
   StepResult do_step(const Vec& action) override;
+  nlohmann::json save_dynamics() const override;
+  void load_dynamics(const nlohmann::json& s) override;
 
  private:
   Vec observe();
