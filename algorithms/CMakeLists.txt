@@ -2,6 +2,7 @@ add_library(mvrl_algorithms STATIC
   evaluation.cpp
   gradient_step.cpp
   policy_learning.cpp
+  flat_adam.cpp
   ppo/obs_adapter.cpp
   ppo/ppo_agent.cpp
   ppo/ppo_config.cpp

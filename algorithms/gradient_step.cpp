@@ -5,12 +5,28 @@
 
 namespace mvrl {
 
-double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
-                     const std::vector<torch::Tensor>& parameters, GradientClip clip) {
+namespace {
+void check_finite(const torch::Tensor& loss) {
   const double value = loss.item<double>();
   if (!std::isfinite(value))
     throw std::runtime_error("non-finite loss (" + std::to_string(value) +
                              "): stopping; the last good checkpoint is kept");
+}
+}  // namespace
+
+double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip) {
+  check_finite(loss);
+  optimizer.zero_grad();
+  loss.backward();
+  if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
+  const double norm = optimizer.clip_grad_norm(clip.max_norm);
+  optimizer.step();
+  return norm;
+}
+
+double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
+                     const std::vector<torch::Tensor>& parameters, GradientClip clip) {
+  check_finite(loss);
   optimizer.zero_grad();
   loss.backward();
   if (clip.max_value > 0) torch::nn::utils::clip_grad_value_(parameters, clip.max_value);

@@ -7,6 +7,8 @@
 
 #include <torch/torch.h>
 
+#include "algorithms/flat_adam.h"
+
 namespace mvrl {
 
 struct GradientClip {
@@ -18,5 +20,7 @@ struct GradientClip {
 // when the loss is not finite (the caller keeps its last good checkpoint).
 double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
                      const std::vector<torch::Tensor>& parameters, GradientClip clip);
+// The same with the flat-buffer Adam (the fast path for small networks).
+double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip);
 
 }  // namespace mvrl

@@ -1,8 +1,5 @@
-#include <map>
-#include <mutex>
-#include <stdexcept>
-
 #include "algorithms/trainer.h"
+#include "core/registry.h"
 
 namespace mvrl {
 
@@ -12,44 +9,26 @@ std::unique_ptr<Trainer> make_mvmf_trainer(ConfigReader& section, const TrainerC
 
 namespace {
 
-std::map<std::string, TrainerFactory>& registry() {
-  static std::map<std::string, TrainerFactory> r = {
+Registry<TrainerFactory>& registry() {
+  static Registry<TrainerFactory> r({
       {"random", make_random_trainer},
       {"ppo", make_ppo_trainer},
       {"mv-mf", make_mvmf_trainer},
-  };
+  });
   return r;
-}
-
-std::mutex& registry_mutex() {
-  static std::mutex m;
-  return m;
 }
 
 }  // namespace
 
 void register_trainer(const std::string& method, TrainerFactory factory) {
-  std::lock_guard<std::mutex> lock(registry_mutex());
-  registry()[method] = std::move(factory);
+  registry().add(method, std::move(factory));
 }
 
-std::vector<std::string> trainer_methods() {
-  std::lock_guard<std::mutex> lock(registry_mutex());
-  std::vector<std::string> out;
-  for (const auto& kv : registry()) out.push_back(kv.first);
-  return out;
-}
+std::vector<std::string> trainer_methods() { return registry().names(); }
 
 std::unique_ptr<Trainer> make_trainer(const std::string& method, ConfigReader& section,
                                       const TrainerContext& ctx) {
-  TrainerFactory f;
-  {
-    std::lock_guard<std::mutex> lock(registry_mutex());
-    auto it = registry().find(method);
-    if (it == registry().end()) throw std::invalid_argument("unknown method \"" + method + "\"");
-    f = it->second;
-  }
-  return f(section, ctx);
+  return registry().get(method, "method")(section, ctx);
 }
 
 }  // namespace mvrl

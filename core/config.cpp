@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <type_traits>
 
 namespace mvrl {
 
@@ -185,8 +186,10 @@ std::string ConfigReader::string(const std::string& key, const std::string& def,
   return s;
 }
 
-std::vector<double> ConfigReader::numbers(const std::string& key, const std::vector<double>& def,
-                                          Range r) {
+// Arrays of numbers, element by element, each error naming its index.
+template <typename T>
+std::vector<T> ConfigReader::number_array(const std::string& key, const std::vector<T>& def, Range r) {
+  constexpr bool integer = std::is_integral<T>::value;
   const json* v = find(key);
   if (!v) {
     (*out_)[key] = def;
@@ -194,15 +197,24 @@ std::vector<double> ConfigReader::numbers(const std::string& key, const std::vec
   }
   const std::string desc = r.describe();
   if (!v->is_array())
-    fail(key, "expected an array of numbers" + (desc.empty() ? "" : " " + desc) + ", got " + got(*v));
-  std::vector<double> out;
+    fail(key, std::string("expected an array of ") + (integer ? "integers" : "numbers") +
+                  (desc.empty() ? "" : " " + desc) + ", got " + got(*v));
+  std::vector<T> out;
   for (size_t i = 0; i < v->size(); ++i) {
     const std::string k = key + "[" + std::to_string(i) + "]";
-    check_number(*this, k, (*v)[i], r, false, got((*v)[i]));
-    out.push_back((*v)[i].get<double>());
+    check_number(*this, k, (*v)[i], r, integer, got((*v)[i]));
+    out.push_back(static_cast<T>((*v)[i].get<double>()));
   }
   (*out_)[key] = out;
   return out;
+}
+
+std::vector<double> ConfigReader::numbers(const std::string& key, const std::vector<double>& def, Range r) {
+  return number_array(key, def, r);
+}
+
+std::vector<int64_t> ConfigReader::integers(const std::string& key, const std::vector<int64_t>& def, Range r) {
+  return number_array(key, def, r);
 }
 
 std::vector<std::string> ConfigReader::strings(const std::string& key,
@@ -227,26 +239,6 @@ std::vector<std::string> ConfigReader::strings(const std::string& key,
     if (ok && !choices.empty()) ok = std::find(choices.begin(), choices.end(), e.get<std::string>()) != choices.end();
     if (!ok) fail(k, expected + ", got " + got(e));
     out.push_back(e.get<std::string>());
-  }
-  (*out_)[key] = out;
-  return out;
-}
-
-std::vector<int64_t> ConfigReader::integers(const std::string& key,
-                                            const std::vector<int64_t>& def, Range r) {
-  const json* v = find(key);
-  if (!v) {
-    (*out_)[key] = def;
-    return def;
-  }
-  const std::string desc = r.describe();
-  if (!v->is_array())
-    fail(key, "expected an array of integers" + (desc.empty() ? "" : " " + desc) + ", got " + got(*v));
-  std::vector<int64_t> out;
-  for (size_t i = 0; i < v->size(); ++i) {
-    const std::string k = key + "[" + std::to_string(i) + "]";
-    check_number(*this, k, (*v)[i], r, true, got((*v)[i]));
-    out.push_back(static_cast<int64_t>((*v)[i].get<double>()));
   }
   (*out_)[key] = out;
   return out;

@@ -87,6 +87,8 @@ class ConfigReader {
  private:
   ConfigReader(const json& node, std::string path, std::shared_ptr<json> root, json* out);
   const json* find(const std::string& key);
+  template <typename T>
+  std::vector<T> number_array(const std::string& key, const std::vector<T>& def, Range r);
   std::string got(const json& v) const;
 
   std::shared_ptr<const json> keep_;  // root only: a copy of the input

@@ -1,9 +1,8 @@
 #include "envs/registry.h"
 
-#include <map>
-#include <mutex>
 #include <stdexcept>
 
+#include "core/registry.h"
 #include "envs/cartpole.h"
 #include "envs/pendulum.h"
 #include "envs/pong/pong_env.h"
@@ -12,8 +11,8 @@ namespace mvrl {
 
 namespace {
 
-std::map<std::string, EnvFactory>& registry() {
-  static std::map<std::string, EnvFactory> r = {
+Registry<EnvFactory>& registry() {
+  static Registry<EnvFactory> r({
       {"cartpole",
        [](ConfigReader& o) -> std::unique_ptr<Env> {
          CartpoleOptions c;
@@ -42,42 +41,18 @@ std::map<std::string, EnvFactory>& registry() {
          p.game.cpu_rest_every = static_cast<int>(o.integer("cpu_rest_every", 8, Range::at_least(0)));
          return std::make_unique<PongEnv>(p);
        }},
-  };
+  });
   return r;
-}
-
-std::mutex& registry_mutex() {
-  static std::mutex m;
-  return m;
 }
 
 }  // namespace
 
-void register_env(const std::string& name, EnvFactory factory) {
-  std::lock_guard<std::mutex> lock(registry_mutex());
-  registry()[name] = std::move(factory);
-}
+void register_env(const std::string& name, EnvFactory factory) { registry().add(name, std::move(factory)); }
 
-std::vector<std::string> env_names() {
-  std::lock_guard<std::mutex> lock(registry_mutex());
-  std::vector<std::string> out;
-  for (const auto& kv : registry()) out.push_back(kv.first);
-  return out;
-}
+std::vector<std::string> env_names() { return registry().names(); }
 
 std::unique_ptr<Env> make_env(const std::string& name, ConfigReader& options) {
-  EnvFactory f;
-  {
-    std::lock_guard<std::mutex> lock(registry_mutex());
-    auto it = registry().find(name);
-    if (it == registry().end()) {
-      std::string known;
-      for (const auto& kv : registry()) known += (known.empty() ? "" : ", ") + kv.first;
-      throw std::invalid_argument("unknown env \"" + name + "\" (known: " + known + ")");
-    }
-    f = it->second;
-  }
-  auto env = f(options);
+  auto env = registry().get(name, "env")(options);
   options.finish();
   return env;
 }

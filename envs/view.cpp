@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <mutex>
 #include <stdexcept>
 
+#include "core/registry.h"
 #include "envs/views/pong_views.h"
 
 namespace mvrl {
@@ -181,39 +181,20 @@ std::map<std::string, ViewFactory> builtin_views() {
   return r;
 }
 
-std::map<std::string, ViewFactory>& registry() {
-  static std::map<std::string, ViewFactory> r = builtin_views();
+Registry<ViewFactory>& registry() {
+  static Registry<ViewFactory> r(builtin_views());
   return r;
-}
-
-std::mutex& registry_mutex() {
-  static std::mutex m;
-  return m;
 }
 
 }  // namespace
 
-void register_view(const std::string& type, ViewFactory factory) {
-  std::lock_guard<std::mutex> lock(registry_mutex());
-  registry()[type] = std::move(factory);
-}
+void register_view(const std::string& type, ViewFactory factory) { registry().add(type, std::move(factory)); }
 
-std::vector<std::string> view_types() {
-  std::lock_guard<std::mutex> lock(registry_mutex());
-  std::vector<std::string> out;
-  for (const auto& kv : registry()) out.push_back(kv.first);
-  return out;
-}
+std::vector<std::string> view_types() { return registry().names(); }
 
 std::unique_ptr<View> make_view(ConfigReader& c) {
-  const auto types = view_types();
-  const std::string type = c.string("type", std::string("identity"), types);
-  ViewFactory f;
-  {
-    std::lock_guard<std::mutex> lock(registry_mutex());
-    f = registry().at(type);
-  }
-  auto v = f(c);
+  const std::string type = c.string("type", std::string("identity"), view_types());
+  auto v = registry().get(type, "view type")(c);
   c.finish();
   return v;
 }

@@ -30,8 +30,7 @@ PpoAgent::PpoAgent(const PpoConfig& c, ObservationAdapter adapter, std::unique_p
   normalizer_ = ObsNormalizer(ObsNormalizerOptions(adapter_.dim()).clip(c.obs_clip));
   model_->to(runtime_device());
   normalizer_->to(runtime_device());
-  optimizer_ = std::make_unique<torch::optim::Adam>(model_->parameters(),
-                                                    torch::optim::AdamOptions(c.lr).eps(c.adam_eps));
+  optimizer_ = std::make_unique<FlatAdam>(model_->parameters(), FlatAdamOptions{c.lr, 0.9, 0.999, c.adam_eps});
   total_updates_ = std::max<int64_t>(1, total_interactions / interactions_per_iteration());
   obs_ = env_->reset(seed);
   starts_ = torch::ones({env_->num_envs()}, torch::kBool);
@@ -48,8 +47,7 @@ torch::Tensor PpoAgent::observe(const VecObs& obs, bool update_normalizer) {
 int64_t PpoAgent::iterate(ScalarWriter& log, int64_t step_base) {
   if (config_.anneal_lr) {
     const double frac = 1.0 - static_cast<double>(updates_) / static_cast<double>(total_updates_);
-    for (auto& g : optimizer_->param_groups())
-      static_cast<torch::optim::AdamOptions&>(g.options()).lr(config_.lr * std::max(frac, 0.0));
+    optimizer_->set_lr(config_.lr * std::max(frac, 0.0));
   }
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
@@ -170,22 +168,25 @@ PpoStats PpoAgent::update(const Rollout& r) {
   std::map<std::string, double> acc;
   int64_t minibatches = 0, epochs_run = 0;
   double grad_norm = 0;
-  const auto params = model_->parameters();
   for (int64_t epoch = 0; epoch < config_.epochs; ++epoch) {
     double epoch_kl = 0;
     int64_t epoch_mbs = 0;
+    // One minibatch: loss on `rows` of the rollout, one gradient step.
+    auto step = [&](const ActionDist& dist, const torch::Tensor& values, const torch::Tensor& rows) {
+      const double kl_before = acc["approx_kl"];
+      const torch::Tensor loss = minibatch_loss(dist, values, r, rows, acc);
+      epoch_kl += acc["approx_kl"] - kl_before;
+      grad_norm += gradient_step(*optimizer_, loss, GradientClip{config_.max_grad_norm, 0.0});
+      ++minibatches;
+      ++epoch_mbs;
+    };
     if (!config_.recurrent) {
       const torch::Tensor perm = torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
       const torch::Tensor flat_obs = r.obs.reshape({M, -1});
       for (int64_t start = 0; start < M; start += config_.minibatch_size) {
         const torch::Tensor rows = perm.slice(0, start, std::min(M, start + config_.minibatch_size));
         auto [dist, values] = model_->forward(flat_obs.index_select(0, rows));
-        const double kl_before = acc["approx_kl"];
-        const torch::Tensor loss = minibatch_loss(dist, values, r, rows, acc);
-        epoch_kl += acc["approx_kl"] - kl_before;
-        grad_norm += gradient_step(*optimizer_, loss, params, GradientClip{config_.max_grad_norm, 0.0});
-        ++minibatches;
-        ++epoch_mbs;
+        step(dist, values, rows);
       }
     } else {
       // Whole sequences of `bptt` steps per env, each starting from the
@@ -204,7 +205,6 @@ PpoStats PpoAgent::update(const Rollout& r) {
       std::vector<torch::Tensor> init;  // [K, H]: the state at each sequence's first step
       for (const auto& s : r.states) init.push_back(s.reshape({S, L, N, -1}).select(1, 0).reshape({K, -1}));
       // Row index of (t, k) in the time-major flattening of [T, N]: (s*L + t)*N + n with k = s*N + n.
-      const torch::Tensor k_idx = torch::arange(K, torch::TensorOptions().dtype(torch::kInt64).device(dev));
       const torch::Tensor t_idx = torch::arange(L, torch::TensorOptions().dtype(torch::kInt64).device(dev));
       const torch::Tensor perm = torch::randperm(K, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
       for (int64_t start = 0; start < K; start += per_mb) {
@@ -215,14 +215,8 @@ PpoStats PpoAgent::update(const Rollout& r) {
             model_->forward_sequence(obs_seq.index_select(1, ks), starts_seq.index_select(1, ks), st);
         const torch::Tensor s_of = ks.div(N, "floor"), n_of = ks.remainder(N);
         const torch::Tensor rows = ((s_of.unsqueeze(0) * L + t_idx.unsqueeze(1)) * N + n_of.unsqueeze(0)).reshape({-1});
-        const double kl_before = acc["approx_kl"];
-        const torch::Tensor loss = minibatch_loss(dist, values, r, rows, acc);
-        epoch_kl += acc["approx_kl"] - kl_before;
-        grad_norm += gradient_step(*optimizer_, loss, params, GradientClip{config_.max_grad_norm, 0.0});
-        ++minibatches;
-        ++epoch_mbs;
+        step(dist, values, rows);
       }
-      (void)k_idx;
     }
     ++epochs_run;
     if (config_.target_kl > 0 && epoch_kl / static_cast<double>(epoch_mbs) > config_.target_kl) break;
@@ -232,7 +226,7 @@ PpoStats PpoAgent::update(const Rollout& r) {
   stats.values["grad_norm"] = grad_norm / static_cast<double>(minibatches);
   stats.values["epochs"] = static_cast<double>(epochs_run);
   stats.values["explained_variance"] = explained_variance(r.values.reshape({-1}), r.returns.reshape({-1}));
-  stats.values["lr"] = static_cast<torch::optim::AdamOptions&>(optimizer_->param_groups()[0].options()).lr();
+  stats.values["lr"] = optimizer_->lr();
   return stats;
 }
 
@@ -257,7 +251,7 @@ void PpoPolicy::episode_start(const torch::Tensor& starts) {
 void PpoAgent::save(CheckpointWriter& ckpt, const std::string& prefix) {
   ckpt.add_module(prefix + "model", *model_);
   ckpt.add_module(prefix + "normalizer", *normalizer_);
-  ckpt.add_optimizer(prefix + "optimizer", *optimizer_);
+  optimizer_->save(ckpt, prefix + "optimizer");
   ckpt.add_counter(prefix + "updates", updates_);
   ckpt.add_json(prefix + "env", env_->save_state());
   for (size_t j = 0; j < obs_.views.size(); ++j) ckpt.add_tensor(prefix + "obs." + std::to_string(j), obs_.views[j]);
@@ -276,7 +270,7 @@ void PpoAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
   const auto dev = runtime_device();
   ckpt.load_module(prefix + "model", *model_);
   ckpt.load_module(prefix + "normalizer", *normalizer_);
-  ckpt.load_optimizer(prefix + "optimizer", *optimizer_);
+  optimizer_->load(ckpt, prefix + "optimizer");
   updates_ = ckpt.counter(prefix + "updates");
   env_->load_state(ckpt.json_value(prefix + "env"));
   for (size_t j = 0; j < obs_.views.size(); ++j) obs_.views[j] = ckpt.tensor(prefix + "obs." + std::to_string(j));

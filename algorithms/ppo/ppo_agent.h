@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "algorithms/flat_adam.h"
 #include "algorithms/policy.h"
 #include "algorithms/ppo/obs_adapter.h"
 #include "algorithms/ppo/ppo_config.h"
@@ -75,7 +76,7 @@ class PpoAgent {
   std::string tag_;
   ActorCritic model_{nullptr};
   ObsNormalizer normalizer_{nullptr};
-  std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::unique_ptr<FlatAdam> optimizer_;
   PpoPolicy policy_;
   int64_t total_updates_ = 1;
   int64_t updates_ = 0;

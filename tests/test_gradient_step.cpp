@@ -1,0 +1,59 @@
+#include "algorithms/gradient_step.h"
+#include "test_helpers.h"
+
+using namespace mvrl;
+
+namespace {
+
+torch::nn::Sequential make_net() {
+  torch::manual_seed(7);
+  return torch::nn::Sequential(torch::nn::Linear(3, 8), torch::nn::Tanh(), torch::nn::Linear(8, 2));
+}
+
+}  // namespace
+
+TEST_CASE("gradient_step: the flat-buffer Adam follows torch's Adam, clipping included", "[gradient_step]") {
+  auto a = make_net(), b = make_net();
+  torch::optim::Adam ref(a->parameters(), torch::optim::AdamOptions(1e-2).eps(1e-5));
+  FlatAdam flat(b->parameters(), FlatAdamOptions{1e-2, 0.9, 0.999, 1e-5});
+  torch::manual_seed(1);
+  for (int i = 0; i < 25; ++i) {
+    const auto x = torch::randn({16, 3}) * 3, y = torch::randn({16, 2});
+    const double na = gradient_step(ref, (a->forward(x) - y).pow(2).sum(), a->parameters(), GradientClip{0.5, 0.0});
+    const double nb = gradient_step(flat, (b->forward(x) - y).pow(2).sum(), GradientClip{0.5, 0.0});
+    REQUIRE(nb == Approx(na).epsilon(1e-4));  // the norm before clipping
+  }
+  const auto pa = a->parameters(), pb = b->parameters();
+  for (size_t i = 0; i < pa.size(); ++i) REQUIRE(torch::allclose(pa[i], pb[i], 1e-4, 1e-5));
+  REQUIRE(flat.steps() == 25);
+}
+
+TEST_CASE("gradient_step: a non-finite loss stops with a clear error", "[gradient_step]") {
+  auto net = make_net();
+  FlatAdam flat(net->parameters(), FlatAdamOptions{});
+  const auto before = net->parameters()[0].clone();
+  const auto loss = net->forward(torch::randn({2, 3})).sum() * std::numeric_limits<float>::infinity();
+  MVRL_REQUIRE_THROWS_CONTAINING(gradient_step(flat, loss, GradientClip{}), "non-finite loss");
+  REQUIRE(torch::equal(net->parameters()[0], before));
+}
+
+TEST_CASE("gradient_step: flat Adam state round trips through a checkpoint", "[gradient_step]") {
+  const std::string f = mvrl_test::temp_dir("flat_adam") + "/ckpt.pt";
+  auto a = make_net();
+  FlatAdam fa(a->parameters(), FlatAdamOptions{1e-2, 0.9, 0.999, 1e-8});
+  const auto x = torch::randn({4, 3});
+  for (int i = 0; i < 3; ++i) gradient_step(fa, a->forward(x).pow(2).sum(), GradientClip{});
+  CheckpointWriter w("test");
+  w.add_module("net", *a);
+  fa.save(w, "opt");
+  w.save(f);
+  auto b = make_net();
+  FlatAdam fb(b->parameters(), FlatAdamOptions{});
+  CheckpointReader r(f);
+  r.load_module("net", *b);
+  fb.load(r, "opt");
+  REQUIRE(fb.lr() == Approx(1e-2));
+  gradient_step(fa, a->forward(x).pow(2).sum(), GradientClip{});
+  gradient_step(fb, b->forward(x).pow(2).sum(), GradientClip{});
+  for (size_t i = 0; i < a->parameters().size(); ++i) REQUIRE(torch::allclose(a->parameters()[i], b->parameters()[i]));
+}
