@@ -1,6 +1,7 @@
 add_library(mvrl_algorithms STATIC
   evaluation.cpp
   gradient_step.cpp
+  multi_view_model/losses.cpp
   policy_learning.cpp
   ppo/obs_adapter.cpp
   ppo/ppo_agent.cpp

@@ -1,8 +1,12 @@
 add_library(mvrl_models STATIC
   actor_critic.cpp
+  conv_vae.cpp
   distributions.cpp
   heads.cpp
+  latent_memory.cpp
   mlp.cpp
+  mlp_vae.cpp
+  multi_view_model.cpp
   normalizer.cpp
 )
 add_library(mvrl::models ALIAS mvrl_models)

@@ -13,6 +13,7 @@ add_executable(mvrl_tests
   test_config.cpp
   test_experiment.cpp
   test_models.cpp
+  test_multi_view_model.cpp
   test_pendulum.cpp
   test_plot.cpp
   test_ppo.cpp

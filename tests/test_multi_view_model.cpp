@@ -1,0 +1,221 @@
+// The multi-view model's modules and losses: shapes, closed forms, the
+// alignment loss on hand-made batches, and the frozen reference.
+#include <cmath>
+
+#include "algorithms/gradient_step.h"
+#include "algorithms/multi_view_model/losses.h"
+#include "models/conv_vae.h"
+#include "models/latent_memory.h"
+#include "models/mlp_vae.h"
+#include "models/multi_view_model.h"
+#include "test_helpers.h"
+
+using namespace mvrl;
+
+namespace {
+bool same_shape(const torch::Tensor& t, std::vector<int64_t> shape) { return t.sizes() == c10::IntArrayRef(shape); }
+}  // namespace
+
+TEST_CASE("multi-view model: ConvVAE shapes and shape errors", "[multi_view_model]") {
+  torch::manual_seed(0);
+  ConvVAE vae;
+  const auto q = vae->encode(torch::rand({3, 1, 64, 64}));
+  REQUIRE(same_shape(q.mean, {3, 32}));
+  REQUIRE(same_shape(q.log_std, {3, 32}));
+  REQUIRE(same_shape(vae->decode(reparameterise(q)), {3, 1, 64, 64}));
+  const auto frame = vae->reconstruct(q.mean);
+  REQUIRE(frame.min().item<double>() >= 0.0);
+  REQUIRE(frame.max().item<double>() <= 1.0);
+  REQUIRE(vae->likelihood() == ObservationLikelihood::kBernoulli);
+  MVRL_REQUIRE_THROWS_CONTAINING(vae->encode(torch::rand({3, 1, 32, 32})), "expected images [B, 1, 64, 64]");
+  MVRL_REQUIRE_THROWS_CONTAINING(vae->decode(torch::rand({3, 8})), "expected latents [B, 32]");
+  ConvVAE small(ConvVAEOptions().channels(3).latent_dim(4));
+  REQUIRE(same_shape(small->decode(small->encode(torch::rand({2, 3, 64, 64})).mean), {2, 3, 64, 64}));
+}
+
+TEST_CASE("multi-view model: MlpVAE shapes and shape errors", "[multi_view_model]") {
+  MlpVAE vae(MlpVAEOptions(5).latent_dim(3).hidden({16, 8}));
+  const auto q = vae->encode(torch::randn({4, 5}));
+  REQUIRE(same_shape(q.mean, {4, 3}));
+  REQUIRE(same_shape(vae->decode(q.rsample()), {4, 5}));
+  REQUIRE(vae->likelihood() == ObservationLikelihood::kGaussian);
+  MVRL_REQUIRE_THROWS_CONTAINING(vae->encode(torch::randn({4, 6})), "expected observations [B, 5]");
+}
+
+TEST_CASE("multi-view model: latent memory shapes, and a sequence equals stepping", "[multi_view_model]") {
+  torch::manual_seed(2);
+  LatentMemory discrete(LatentMemoryOptions(4, 3, /*discrete=*/true).hidden(8));
+  const auto z = torch::randn({2, 5, 4});
+  const auto actions = torch::randint(0, 3, {2, 5}, torch::kInt64);
+  MemoryState seq_state;
+  const auto seq = discrete->forward_sequence(z, actions, seq_state);
+  REQUIRE(same_shape(seq.mean, {2, 5, 4}));
+  REQUIRE(same_shape(seq.log_std, {2, 5, 4}));
+  REQUIRE(same_shape(seq_state.h, {2, 8}));
+  MemoryState st = discrete->initial_state(2);
+  for (int64_t t = 0; t < 5; ++t) {
+    const auto p = discrete->step(z.select(1, t), actions.select(1, t), st);
+    REQUIRE(same_shape(p.mean, {2, 4}));
+    REQUIRE(torch::allclose(p.mean, seq.mean.select(1, t), 1e-5, 1e-6));
+    REQUIRE(torch::allclose(p.log_std, seq.log_std.select(1, t), 1e-5, 1e-6));
+  }
+  REQUIRE(torch::allclose(st.c, seq_state.c, 1e-5, 1e-6));
+  MVRL_REQUIRE_THROWS_CONTAINING(discrete->forward_sequence(z, torch::zeros({2, 4}, torch::kInt64), seq_state),
+                                 "expected discrete actions [B, T]");
+  LatentMemory continuous(LatentMemoryOptions(4, 2, /*discrete=*/false));
+  MemoryState cs;
+  REQUIRE(same_shape(continuous->forward_sequence(z, torch::randn({2, 5, 2}), cs).mean, {2, 5, 4}));
+  REQUIRE(same_shape(cs.h, {2, 32}));  // 32 units by default
+}
+
+TEST_CASE("multi-view model: a conv and an MLP view around one memory", "[multi_view_model]") {
+  torch::manual_seed(3);
+  MultiViewModel model(
+      MultiViewModelOptions({ViewSpec::image_view(), ViewSpec::vector_view(6, {16})}, 3, /*discrete=*/true)
+          .latent_dim(8)
+          .memory_hidden(16));
+  REQUIRE(model->num_views() == 2);
+  const auto image = torch::rand({2, 1, 64, 64});
+  REQUIRE(same_shape(model->encode(0, image).mean, {2, 8}));
+  REQUIRE(same_shape(model->encode(1, torch::randn({2, 6})).mean, {2, 8}));
+  REQUIRE(same_shape(model->decode(1, torch::randn({2, 8})), {2, 6}));
+  REQUIRE(same_shape(model->transfer(0, 1, image), {2, 6}));
+  REQUIRE(same_shape(model->transfer(1, 0, torch::randn({2, 6})), {2, 1, 64, 64}));
+  MemoryState state;
+  REQUIRE(same_shape(model->predict(torch::randn({2, 8}), torch::randint(0, 3, {2, 4}, torch::kInt64), state),
+                     {2, 4, 8}));
+  MVRL_REQUIRE_THROWS_CONTAINING(model->encode(2, image), "view 2 out of range");
+  // A clone has its own, equal parameters and still works view by view.
+  auto copy = std::dynamic_pointer_cast<MultiViewModelImpl>(model->clone());
+  const auto x = torch::randn({3, 6});
+  REQUIRE(torch::allclose(copy->encode(1, x).mean, model->encode(1, x).mean));
+  {
+    torch::NoGradGuard g;
+    for (auto& p : copy->parameters()) p.add_(1.0);
+  }
+  REQUIRE_FALSE(torch::allclose(copy->encode(1, x).mean, model->encode(1, x).mean));
+}
+
+TEST_CASE("multi-view model: KL, Gaussian and Bernoulli log-likelihoods match closed forms", "[multi_view_model]") {
+  // KL(N(1, 2^2) || N(0, 1)) = 0.5 * (1 + 4 - 1) - log 2; KL(N(0, 1) || N(0, 1)) = 0.
+  const DiagGaussian q(torch::tensor({{1.0, 0.0}}, torch::kFloat64),
+                       torch::tensor({{std::log(2.0), 0.0}}, torch::kFloat64));
+  REQUIRE(kl_to_standard_normal(q).item<double>() == Approx(2.0 - std::log(2.0)));
+  const DiagGaussian standard(torch::zeros({1, 2}, torch::kFloat64), torch::zeros({1, 2}, torch::kFloat64));
+  REQUIRE(kl_to_standard_normal(q).item<double>() == Approx(q.kl(standard).item<double>()));
+  // Free bits: the floor binds below it and passes values above it.
+  REQUIRE(torch::equal(free_bits(torch::tensor({0.2, 3.0}), 1.0), torch::tensor({1.0, 3.0})));
+  // log N(0.5; 0, 1) + log N(-1; 1, 2^2) = (-0.125 - 0.5 log 2pi) + (-0.5 - log 2 - 0.5 log 2pi).
+  const double log2pi = std::log(2.0 * M_PI);
+  const auto ll = gaussian_log_likelihood(torch::tensor({{0.5, -1.0}}, torch::kFloat64),
+                                          torch::tensor({{0.0, 1.0}}, torch::kFloat64),
+                                          torch::tensor({{0.0, std::log(2.0)}}, torch::kFloat64));
+  REQUIRE(ll.item<double>() == Approx(-0.125 - 0.5 - std::log(2.0) - log2pi));
+  // Summed over every non-batch dimension: [2, 1, 2, 2] -> [2].
+  const auto image_ll = bernoulli_log_likelihood(torch::zeros({2, 1, 2, 2}), torch::ones({2, 1, 2, 2}));
+  REQUIRE(same_shape(image_ll, {2}));
+  REQUIRE(image_ll[0].item<double>() == Approx(4.0 * std::log(0.5)));
+  // logit 2 and target 0.25: 0.25 log sigmoid(2) + 0.75 log sigmoid(-2).
+  const double s = 1.0 / (1.0 + std::exp(-2.0));
+  REQUIRE(bernoulli_log_likelihood(torch::full({1, 1}, 2.0, torch::kFloat64), torch::full({1, 1}, 0.25, torch::kFloat64))
+              .item<double>() == Approx(0.25 * std::log(s) + 0.75 * std::log(1.0 - s)));
+  // The unit-variance Gaussian NLL of a vector view is half the squared error plus a constant.
+  const auto nll = observation_nll(ObservationLikelihood::kGaussian, torch::tensor({{1.0, 2.0}}, torch::kFloat64),
+                                   torch::tensor({{0.0, 0.0}}, torch::kFloat64));
+  REQUIRE(nll.item<double>() == Approx(0.5 * 5.0 + log2pi));
+}
+
+TEST_CASE("multi-view model: the alignment loss on hand-made batches", "[multi_view_model]") {
+  // Batch means: mu [2, 1] vs [0, 0] -> 5; logvar = 2 log_std: [1, 0] vs [0, 0] -> 1.
+  const auto mu = torch::tensor({{1.0, 0.0}, {3.0, 2.0}}, torch::kFloat64).requires_grad_();
+  const auto log_std = torch::tensor({{0.5, 0.0}, {0.5, 0.0}}, torch::kFloat64).requires_grad_();
+  const auto ref_mu = torch::tensor({{-1.0, 1.0}, {1.0, -1.0}, {0.0, 0.0}}, torch::kFloat64).requires_grad_();
+  const auto ref_log_std = torch::zeros({3, 2}, torch::kFloat64).requires_grad_();
+  const auto loss = alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(ref_mu, ref_log_std), 1.0, 0.1);
+  REQUIRE(loss.item<double>() == Approx(5.0 + 0.1 * 1.0));
+  REQUIRE(alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(ref_mu, ref_log_std), 2.0, 0.0).item<double>() ==
+          Approx(10.0));
+  // Identical batch statistics: zero, even if the samples differ.
+  const auto shuffled = torch::tensor({{3.0, 2.0}, {1.0, 0.0}}, torch::kFloat64);
+  REQUIRE(alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(shuffled, log_std), 1.0, 0.1).item<double>() ==
+          Approx(0.0).margin(1e-12));
+  // Only the aligned view moves: d/d mu_b = 2 * (2 - 0) / 2 for dimension 0.
+  loss.backward();
+  REQUIRE(mu.grad()[0][0].item<double>() == Approx(2.0));
+  REQUIRE_FALSE(ref_mu.grad().defined());
+  REQUIRE_FALSE(ref_log_std.grad().defined());
+  MVRL_REQUIRE_THROWS_CONTAINING(alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(torch::zeros({2, 3}),
+                                                                                        torch::zeros({2, 3})),
+                                                1.0, 0.1),
+                                 "alignment_loss: expected posteriors");
+}
+
+TEST_CASE("multi-view model: the frozen reference is really frozen", "[multi_view_model]") {
+  torch::manual_seed(4);
+  MlpVAE source(MlpVAEOptions(4).latent_dim(3).hidden({8}));
+  FrozenReference reference(*source);
+  for (const auto& p : reference.parameters()) REQUIRE_FALSE(p.requires_grad());
+  const auto before = [&] {
+    std::vector<torch::Tensor> v;
+    for (const auto& p : reference.parameters()) v.push_back(p.clone());
+    return v;
+  }();
+  const auto x = torch::randn({16, 4});
+  REQUIRE_FALSE(reference.encode(x).mean.requires_grad());
+  // One optimiser step on the source against the reference: the source moves, the reference does not.
+  torch::optim::Adam adam(source->parameters(), torch::optim::AdamOptions(1e-2));
+  const auto loss = alignment_loss(source->encode(x + 1.0), reference.encode(x), 1.0, 0.1) +
+                    source->decode(source->encode(x).mean).pow(2).mean();
+  gradient_step(adam, loss, source->parameters(), GradientClip{});
+  const auto after = reference.parameters();
+  for (size_t i = 0; i < after.size(); ++i) {
+    REQUIRE(torch::equal(after[i], before[i]));
+    REQUIRE_FALSE(after[i].grad().defined());
+  }
+  REQUIRE_FALSE(torch::equal(source->parameters()[0], before[0]));
+  // refresh() copies the source's current values in.
+  reference.refresh(*source);
+  REQUIRE(torch::equal(reference.encode(x).mean, source->encode(x).mean.detach()));
+  for (const auto& p : reference.parameters()) REQUIRE_FALSE(p.requires_grad());
+}
+
+TEST_CASE("multi-view model: reconstruction, prediction and validation losses on sequences", "[multi_view_model]") {
+  torch::manual_seed(5);
+  MultiViewModel model(
+      MultiViewModelOptions({ViewSpec::image_view(), ViewSpec::vector_view(6, {16})}, 3, /*discrete=*/true)
+          .latent_dim(8)
+          .memory_hidden(16));
+  const auto frames = (torch::rand({2, 4, 1, 64, 64}) > 0.5).to(torch::kFloat32);  // [B, L+1, ...]
+  const auto vectors = torch::randn({2, 4, 6});
+  const auto actions = torch::randint(0, 3, {2, 3}, torch::kInt64);
+  MultiViewLossOptions options;
+  const auto r = reconstruction_loss(*model, 0, frames, options);
+  REQUIRE(r.total.dim() == 0);
+  REQUIRE(r.kl.item<double>() >= 0.5 * 8 - 1e-6);  // the free-bits floor
+  REQUIRE(r.total.item<double>() == Approx(r.nll.item<double>() + r.kl.item<double>()));
+  REQUIRE(std::isfinite(reconstruction_loss(*model, 1, vectors, options).total.item<double>()));
+  for (auto form : {PredictionLossForm::kLatent, PredictionLossForm::kPixel}) {
+    options.prediction_form = form;
+    for (int64_t view : {0, 1}) {
+      const auto p = prediction_loss(*model, view, view == 0 ? frames : vectors, actions, options);
+      REQUIRE(p.total.dim() == 0);
+      REQUIRE(std::isfinite(p.total.item<double>()));
+      model->zero_grad();
+      p.total.backward();
+      REQUIRE(model->memory->head->mean->weight.grad().abs().sum().item<double>() > 0);
+    }
+  }
+  // The latent form's target is a constant by default: the view's encoder only
+  // gets gradient through the memory's inputs, never through the target.
+  options.prediction_form = PredictionLossForm::kLatent;
+  MVRL_REQUIRE_THROWS_CONTAINING(prediction_loss(*model, 1, vectors, torch::zeros({2, 4}, torch::kInt64), options),
+                                 "expected actions [B, L, ...]");
+  MVRL_REQUIRE_THROWS_CONTAINING(reconstruction_loss(*model, 1, torch::randn({2, 5}), options),
+                                 "expected observations [..., [6]]");
+  const auto lt = transformation_loss(*model, 1, frames.select(1, 0), vectors.select(1, 0));
+  REQUIRE(lt.dim() == 0);
+  REQUIRE_FALSE(lt.requires_grad());
+  const auto lpt = predicted_transformation_loss(*model, 1, frames, actions, vectors);
+  REQUIRE(std::isfinite(lpt.item<double>()));
+  REQUIRE_FALSE(lpt.requires_grad());
+}
