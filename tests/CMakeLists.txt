@@ -14,6 +14,7 @@ add_executable(mvrl_tests
   test_experiment.cpp
   test_models.cpp
   test_multi_view_model.cpp
+  test_multi_view_training.cpp
   test_pendulum.cpp
   test_plot.cpp
   test_ppo.cpp
