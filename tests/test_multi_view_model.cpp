@@ -205,8 +205,7 @@ TEST_CASE("multi-view model: reconstruction, prediction and validation losses on
       REQUIRE(model->memory->head->mean->weight.grad().abs().sum().item<double>() > 0);
     }
   }
-  // The latent form's target is a constant by default: the view's encoder only
-  // gets gradient through the memory's inputs, never through the target.
+  // Bad shapes are errors that say what was expected.
   options.prediction_form = PredictionLossForm::kLatent;
   MVRL_REQUIRE_THROWS_CONTAINING(prediction_loss(*model, 1, vectors, torch::zeros({2, 4}, torch::kInt64), options),
                                  "expected actions [B, L, ...]");
