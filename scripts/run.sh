@@ -7,5 +7,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 
 config="${1:-$MVRL_ROOT/experiments/configs/quickstart.json}"
 [ $# -gt 0 ] && shift
+# Resolve the config before moving to the repository root (where runs/ goes).
+if [ -f "$config" ]; then config="$(realpath "$config")"; fi
 cd "$MVRL_ROOT"
 exec "$MVRL_BUILD/bin/mvrl_policy_learning" "$config" "$@"
