@@ -1,6 +1,7 @@
 add_library(mvrl_algorithms STATIC
   evaluation.cpp
   gradient_step.cpp
+  multi_view_model/learner.cpp
   multi_view_model/losses.cpp
   policy_learning.cpp
   flat_adam.cpp

@@ -24,23 +24,35 @@ double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientCli
   return norm;
 }
 
+namespace {
+double clip_gradients(const std::vector<torch::Tensor>& parameters, GradientClip clip) {
+  if (clip.max_value > 0) torch::nn::utils::clip_grad_value_(parameters, clip.max_value);
+  if (clip.max_norm > 0) return torch::nn::utils::clip_grad_norm_(parameters, clip.max_norm);
+  double sq = 0;
+  for (const auto& p : parameters)
+    if (p.grad().defined()) sq += p.grad().pow(2).sum().item<double>();
+  return std::sqrt(sq);
+}
+}  // namespace
+
 double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
                      const std::vector<torch::Tensor>& parameters, GradientClip clip) {
   check_finite(loss);
   optimizer.zero_grad();
   loss.backward();
-  if (clip.max_value > 0) torch::nn::utils::clip_grad_value_(parameters, clip.max_value);
-  double norm;
-  if (clip.max_norm > 0) {
-    norm = torch::nn::utils::clip_grad_norm_(parameters, clip.max_norm);
-  } else {
-    double sq = 0;
-    for (const auto& p : parameters)
-      if (p.grad().defined()) sq += p.grad().pow(2).sum().item<double>();
-    norm = std::sqrt(sq);
-  }
+  const double norm = clip_gradients(parameters, clip);
   optimizer.step();
   return norm;
+}
+
+std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const torch::Tensor& loss) {
+  check_finite(loss);
+  for (const auto& part : parts) part.optimizer->zero_grad();
+  loss.backward();
+  std::vector<double> norms;
+  for (const auto& part : parts) norms.push_back(clip_gradients(part.parameters, part.clip));
+  for (const auto& part : parts) part.optimizer->step();
+  return norms;
 }
 
 }  // namespace mvrl

@@ -24,3 +24,18 @@ double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& lo
 double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip);
 
 }  // namespace mvrl
+
+namespace mvrl {
+
+// One loss, several optimisers with their own parameters and clipping (the
+// multi-view model: the memory's Adam clips values to [-1, 1], the views'
+// Adam does not): zero all, one backward, clip each set, step each.
+// Returns each set's gradient norm before clipping.
+struct OptimizerPart {
+  torch::optim::Optimizer* optimizer = nullptr;
+  std::vector<torch::Tensor> parameters;
+  GradientClip clip;
+};
+std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const torch::Tensor& loss);
+
+}  // namespace mvrl

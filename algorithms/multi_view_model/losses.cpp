@@ -78,7 +78,7 @@ ReconstructionLoss reconstruction_loss(const MultiViewModelImpl& model, int64_t 
   const auto q = vm.encode(x);
   const auto nll = observation_nll(vm.likelihood(), vm.decode(reparameterise(q)), x).mean();
   const auto kl = free_bits(kl_to_standard_normal(q), options.free_bits_per_dim * model.latent_dim()).mean();
-  return {nll + kl, nll, kl};
+  return {nll + kl, nll, kl, q.mean, q.log_std};
 }
 
 PredictionLoss prediction_loss(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,

@@ -49,6 +49,7 @@ struct MultiViewLossOptions {
 
 struct ReconstructionLoss {
   torch::Tensor total, nll, kl;  // total = nll + floored kl, scalars
+  torch::Tensor mean, log_std;   // q(s | o) of the flattened observations, [N, K] (for L_H without a second pass)
 };
 // L_r of one view; obs [..., observation shape] (any leading dims, e.g. [B, L+1]).
 ReconstructionLoss reconstruction_loss(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& obs,
