@@ -1,8 +1,11 @@
 add_library(mvrl_algorithms STATIC
   evaluation.cpp
   gradient_step.cpp
+  multi_view_model/analysis.cpp
   multi_view_model/learner.cpp
   multi_view_model/losses.cpp
+  multi_view_model/pong_model.cpp
+  multi_view_model/world_models.cpp
   policy_learning.cpp
   flat_adam.cpp
   ppo/obs_adapter.cpp

@@ -4,6 +4,7 @@ add_library(mvrl_core STATIC
   checkpoint.cpp
   plot.cpp
   progress.cpp
+  resume.cpp
   rng.cpp
   run_dir.cpp
   runtime.cpp

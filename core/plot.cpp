@@ -98,6 +98,10 @@ std::vector<CurveGroup> group_runs(const std::vector<std::string>& run_dirs) {
   return groups;
 }
 
+namespace {
+std::string run_gnuplot(const std::string& text, const fs::path& script, const std::string& output);
+}  // namespace
+
 std::string plot_runs(const std::vector<std::string>& paths, const PlotOptions& opt) {
   const auto runs = expand_run_dirs(paths);
   const auto groups = group_runs(runs);
@@ -205,9 +209,12 @@ std::string plot_runs(const std::vector<std::string>& paths, const PlotOptions& 
     gp << "plot " << plot.str() << "\n";
   }
   gp << "unset multiplot\n";
-  const fs::path script = data_dir / "plot.gp";
-  std::ofstream(script) << gp.str();
+  return run_gnuplot(gp.str(), data_dir / "plot.gp", output);
+}
 
+namespace {
+std::string run_gnuplot(const std::string& text, const fs::path& script, const std::string& output) {
+  std::ofstream(script) << text;
   if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
     std::fprintf(stderr,
                  "warning: gnuplot not found (apt-get install gnuplot-nox); plot script left at %s\n",
@@ -227,6 +234,56 @@ std::string plot_runs(const std::vector<std::string>& paths, const PlotOptions& 
     return "";
   }
   return output;
+}
+}  // namespace
+
+std::string plot_panels(const std::vector<SeriesPanel>& panels, const std::string& output, const std::string& title,
+                        int cols_wanted) {
+  if (panels.empty()) return "";
+  const fs::path out_dir = fs::path(output).parent_path();
+  if (!out_dir.empty()) make_dirs(out_dir.string());
+  const fs::path data_dir = (out_dir.empty() ? fs::path(".") : out_dir) / (fs::path(output).stem().string() + "_data");
+  make_dirs(data_dir.string());
+  const size_t n = panels.size();
+  const size_t cols = std::min<size_t>(n, static_cast<size_t>(std::max(1, cols_wanted))), rows = (n + cols - 1) / cols;
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size " << 560 * cols << "," << 360 * rows + (title.empty() ? 0 : 30)
+     << " font ',9'\n";
+  gp << "set output " << quote(output) << "\n";
+  gp << "set multiplot layout " << rows << "," << cols << (title.empty() ? "" : " title " + quote(title) + " noenhanced")
+     << "\n";
+  gp << "set key top right noenhanced\nset grid\n";
+  for (size_t p = 0; p < n; ++p) {
+    const SeriesPanel& panel = panels[p];
+    const fs::path f = data_dir / ("p" + std::to_string(p) + ".dat");
+    std::ofstream out(f);
+    for (size_t i = 0; i < panel.x.size(); ++i) {
+      out << panel.x[i];
+      for (const auto& y : panel.y) out << ' ' << (i < y.size() ? y[i] : NAN);
+      out << '\n';
+    }
+    gp << "set title " << quote(panel.title) << " noenhanced\n";
+    gp << "set xlabel " << quote(panel.xlabel) << " noenhanced\nset ylabel " << quote(panel.ylabel) << " noenhanced\n";
+    if (panel.bars) {
+      gp << "set style data histograms\nset style histogram clustered gap 1\nset style fill solid 0.8 noborder\n"
+         << "set xtics rotate by 90 font ',7'\n";
+    } else {
+      gp << "set style data lines\nset xtics norotate font ',9'\n";
+    }
+    gp << "plot ";
+    for (size_t s = 0; s < panel.y.size(); ++s) {
+      const std::string name = s < panel.names.size() ? panel.names[s] : "series " + std::to_string(s);
+      gp << (s ? ", " : "") << quote(f.string());
+      if (panel.bars) {
+        gp << " using " << s + 2 << ":xtic(1) title " << quote(name);
+      } else {
+        gp << " using 1:" << s + 2 << " with lines lw 2 title " << quote(name);
+      }
+    }
+    gp << "\n";
+  }
+  gp << "unset multiplot\n";
+  return run_gnuplot(gp.str(), data_dir / "plot.gp", output);
 }
 
 }  // namespace mvrl

@@ -34,3 +34,23 @@ std::vector<CurveGroup> group_runs(const std::vector<std::string>& run_dirs);
 std::string plot_runs(const std::vector<std::string>& paths, const PlotOptions& options);
 
 }  // namespace mvrl
+
+namespace mvrl {
+
+// A panel of named series over a shared x (lines), or of grouped bars (one
+// bar per series at each x), for figures that are not learning curves, such
+// as per-latent-dimension analyses.
+struct SeriesPanel {
+  std::string title, xlabel, ylabel;
+  bool bars = false;
+  std::vector<double> x;
+  std::vector<std::string> names;         // one per series
+  std::vector<std::vector<double>> y;     // y[series][i] at x[i]
+};
+
+// Renders the panels in a grid of `cols` columns; returns the PNG path or ""
+// (after a warning) when gnuplot is missing or fails, as plot_runs.
+std::string plot_panels(const std::vector<SeriesPanel>& panels, const std::string& output,
+                        const std::string& title = "", int cols = 2);
+
+}  // namespace mvrl

@@ -5,6 +5,7 @@ add_library(mvrl_models STATIC
   heads.cpp
   latent_memory.cpp
   mlp.cpp
+  mdn_rnn.cpp
   mlp_vae.cpp
   multi_view_model.cpp
   normalizer.cpp

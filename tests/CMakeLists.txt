@@ -16,6 +16,7 @@ add_executable(mvrl_tests
   test_models.cpp
   test_multi_view_model.cpp
   test_multi_view_training.cpp
+  test_mvm_analysis.cpp
   test_pendulum.cpp
   test_plot.cpp
   test_ppo.cpp

@@ -1,0 +1,558 @@
+#include "algorithms/multi_view_model/pong_model.h"
+
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "algorithms/gradient_step.h"
+#include "algorithms/multi_view_model/analysis.h"
+#include "algorithms/multi_view_model/learner.h"
+#include "algorithms/multi_view_model/world_models.h"
+#include "core/device.h"
+#include "core/plot.h"
+#include "core/progress.h"
+#include "core/resume.h"
+#include "core/run_dir.h"
+#include "core/scalars.h"
+#include "core/signals.h"
+#include "envs/pong/collect.h"
+#include "envs/pong/sequence_loader.h"
+#include "envs/views/pong_views.h"
+
+namespace mvrl {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct DataConfig {
+  std::string file;
+  json collect;  // a collector config (envs/pong/collect.h), used when the file is missing
+};
+
+struct EvalConfig {
+  int64_t every = 10;  // iterations
+  int64_t batch = 16, length = 10;
+  int64_t pictures = 8, rollout = 10;
+};
+
+struct Config {
+  std::string name;
+  uint64_t seed = 0;
+  int threads = 1;
+  std::string device = "cpu";
+  DataConfig train, validation;
+  std::vector<std::string> partners;
+  bool corresponding = true;
+  int64_t iterations = 0;
+  int64_t latent_dim = 32, memory_hidden = 32;
+  MultiViewLearnerOptions learner;
+  EvalConfig eval;
+  int64_t checkpoint_every = 0;
+  double logvar_threshold = -1.0;
+  WorldModelsOptions world_models;
+  bool world_models_enabled = false;
+  int64_t benchmark_minibatches = 0;  // > 0: time minibatches instead of training
+  json resolved;
+};
+
+DataConfig read_data(ConfigReader c) {
+  DataConfig d;
+  d.file = c.string("file");
+  if (c.has("collect")) {
+    auto sub = c.object("collect");
+    pong::read_collect_config(sub);  // validates now (and finishes the section)
+    d.collect = sub.resolved();
+  }
+  c.finish();
+  return d;
+}
+
+Config read_config(const json& config) {
+  ConfigReader c(config);
+  Config x;
+  x.name = c.string("name");
+  if (x.name.empty() || x.name.find('/') != std::string::npos) c.fail("name", "expected a non-empty name without '/'");
+  x.seed = static_cast<uint64_t>(c.integer("seed", 0, Range::at_least(0)));
+  x.threads = static_cast<int>(c.integer("threads", 1, Range::closed(1, 256)));
+  x.device = c.string("device", std::string("cpu"));
+  x.train = read_data(c.object("data"));
+  x.validation = read_data(c.object("validation_data"));
+  std::vector<std::string> choices(pong::paper_view_names().begin() + 1, pong::paper_view_names().end());
+  x.partners = c.strings("partners", choices, choices);
+  if (x.partners.empty()) c.fail("partners", "expected at least one partner view of Γo");
+  x.corresponding = c.boolean("corresponding", true);
+  x.iterations = c.integer("iterations", Range::at_least(0));
+  auto model = c.object_or_empty("model");
+  x.latent_dim = model.integer("latent_dim", 32, Range::closed(1, 4096));
+  x.memory_hidden = model.integer("memory_hidden", 32, Range::closed(1, 65536));
+  model.finish();
+  auto learner = c.object_or_empty("learner");
+  x.learner = read_learner_options(learner);
+  learner.finish();
+  auto ev = c.object_or_empty("eval");
+  x.eval.every = ev.integer("every", 10, Range::at_least(1));
+  x.eval.batch = ev.integer("batch", 16, Range::closed(1, 4096));
+  x.eval.length = ev.integer("length", 10, Range::closed(1, 4096));
+  x.eval.pictures = ev.integer("pictures", 8, Range::closed(1, 64));
+  x.eval.rollout = ev.integer("rollout", 10, Range::closed(1, 4096));
+  ev.finish();
+  if (x.eval.pictures > x.eval.batch) c.fail("eval.pictures", "expected at most eval.batch pictures");
+  if (x.eval.rollout > x.eval.length) c.fail("eval.rollout", "expected at most eval.length steps");
+  x.checkpoint_every = c.integer("checkpoint_every", 0, Range::at_least(0));
+  x.logvar_threshold = c.number("logvar_threshold", -1.0);
+  auto wm = c.object_or_empty("world_models");
+  x.world_models_enabled = wm.boolean("enabled", false);
+  x.world_models = read_world_models_options(wm);
+  wm.finish();
+  auto bench = c.object_or_empty("benchmark");
+  x.benchmark_minibatches = bench.integer("minibatches", 0, Range::at_least(0));
+  bench.finish();
+  c.finish();
+  x.resolved = c.resolved();
+  return x;
+}
+
+std::shared_ptr<const pong::DatasetReader> open_dataset(const DataConfig& d) {
+  if (!fs::exists(d.file)) {
+    if (d.collect.is_null())
+      throw std::invalid_argument(d.file + ": no such dataset, and no \"collect\" section to make it");
+    ConfigReader c(d.collect, "collect");
+    const auto cc = pong::read_collect_config(c);
+    const auto parent = fs::path(d.file).parent_path();
+    if (!parent.empty()) make_dirs(parent.string());
+    std::fprintf(stderr, "collecting %lld episodes into %s\n", static_cast<long long>(cc.episodes), d.file.c_str());
+    pong::collect_dataset(cc, d.file);
+  }
+  return std::make_shared<const pong::DatasetReader>(d.file);
+}
+
+MultiViewBatch to_batch(const pong::SequenceBatch& b) { return {b.frames, b.actions}; }
+
+std::vector<double> dims(int64_t k) {
+  std::vector<double> x;
+  for (int64_t i = 0; i < k; ++i) x.push_back(static_cast<double>(i));
+  return x;
+}
+
+std::string dim_tag(const std::string& prefix, int64_t k) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "d%02lld", static_cast<long long>(k));
+  return prefix + buf;
+}
+
+MultiViewModel make_model(const Config& x, int64_t views, int64_t num_actions) {
+  MultiViewModel m(MultiViewModelOptions(std::vector<ViewSpec>(static_cast<size_t>(views), ViewSpec::image_view(1)),
+                                         num_actions, /*discrete=*/true)
+                       .latent_dim(x.latent_dim)
+                       .memory_hidden(x.memory_hidden));
+  m->to(runtime_device());
+  return m;
+}
+
+// Paper symbols for pictures and plots.
+std::string symbol(const std::string& view) {
+  static const std::map<std::string, std::string> s{{"original", "Go"},  {"transposed", "Gt"}, {"hswapped", "Gh"},
+                                                    {"inverse", "Gc"},   {"mirror", "Gm"}};
+  return s.count(view) ? s.at(view) : view;
+}
+
+// ---- One pair ----
+
+struct PairResult {
+  json summary;
+  bool stopped = false;
+};
+
+json key_element_summary(const torch::Tensor& lv0, const torch::Tensor& lv1, double threshold) {
+  const auto k0 = low_variance_dims(lv0, threshold), k1 = low_variance_dims(lv1, threshold);
+  return {{"threshold", threshold},
+          {"view0", k0},
+          {"view1", k1},
+          {"both", intersect(k0, k1)},
+          {"jaccard", jaccard(k0, k1)},
+          {"logvar_view0", to_doubles(lv0)},
+          {"logvar_view1", to_doubles(lv1)}};
+}
+
+void pair_pictures(const Config& x, MultiViewModel& model, const std::vector<std::string>& views,
+                   const MultiViewBatch& val, const RunDir& run) {
+  torch::NoGradGuard no_grad;
+  model->eval();
+  const auto dev = model->parameters().front().device();
+  const int64_t n = x.eval.pictures, t_mid = x.eval.length / 2;
+  // One frame from each of the first n validation sequences.
+  const auto real0 = val.frames[0].narrow(0, 0, n).select(1, t_mid).to(dev);
+  const auto real1 = val.frames[1].narrow(0, 0, n).select(1, t_mid).to(dev);
+  const std::string a = symbol(views[0]), b = symbol(views[1]);
+  write_frame_grid(run.sub("images/reconstructions.png"),
+                   {real0, model->transfer(0, 0, real0), model->transfer(0, 1, real0), real1,
+                    model->transfer(1, 1, real1), model->transfer(1, 0, real1)},
+                   {"real " + a, a + " -> " + a, a + " -> " + b + " (cross)", "real " + b, b + " -> " + b,
+                    b + " -> " + a + " (cross)"},
+                   2, "pair " + a + "-" + b + ": real, same-view and cross-view reconstructions");
+  // Open-loop rollouts from Γo's first latent, rendered in both views.
+  const int64_t steps = x.eval.rollout;
+  for (int64_t s = 0; s < 2; ++s) {
+    const auto f0 = val.frames[0].select(0, s).to(dev), f1 = val.frames[1].select(0, s).to(dev);
+    const auto acts = val.actions[0].select(0, s).narrow(0, 0, steps).unsqueeze(0).to(dev);
+    MemoryState state;
+    const auto z = model->predict(model->encode(0, f0.narrow(0, 0, 1)).mean, acts, state).squeeze(0);
+    write_frame_grid(run.sub("images/rollout_" + std::to_string(s) + ".png"),
+                     {f0.narrow(0, 1, steps), model->reconstruct(0, z), f1.narrow(0, 1, steps), model->reconstruct(1, z)},
+                     {"real " + a, "predicted " + a, "real " + b, "predicted " + b + " (from " + a + ")"}, 2,
+                     "pair " + a + "-" + b + ": open-loop prediction from " + a + "'s first latent, steps 1.." +
+                         std::to_string(steps));
+  }
+  model->train();
+}
+
+json pair_analysis(const Config& x, MultiViewModel& model, const std::vector<std::string>& views,
+                   const MultiViewBatch& val, const RunDir& run) {
+  const auto dev = model->parameters().front().device();
+  const auto o0 = flatten_sequences(val.frames[0]).to(dev), o1 = flatten_sequences(val.frames[1]).to(dev);
+  model->eval();
+  const auto lv0 = mean_log_variance(model->view_model(0), o0), lv1 = mean_log_variance(model->view_model(1), o1);
+  const auto gap = mean_abs_mean_gap(model->view_model(0), o0, model->view_model(1), o1);
+  torch::Tensor z;
+  {
+    torch::NoGradGuard no_grad;
+    z = model->encode(0, o0).mean;
+  }
+  const auto mass = decoder_weight_mass(*model->view_module(0));
+  // 2K decoder passes per latent: 64 latents are plenty for a mean.
+  const auto sens = decoder_sensitivity(model->view_model(0), z.narrow(0, 0, std::min<int64_t>(64, z.size(0))));
+  model->train();
+  const int64_t k = x.latent_dim;
+  const std::string a = symbol(views[0]), b = symbol(views[1]);
+  json out = key_element_summary(lv0, lv1, x.logvar_threshold);
+  out["mu_gap"] = to_doubles(gap);
+  out["decoder_weight_mass"] = to_doubles(mass);
+  out["decoder_sensitivity"] = to_doubles(sens);
+
+  // Figure 4b: |mu_o - mu_t| per dimension over training, from the log.
+  std::map<std::string, std::map<int64_t, double>> gap_history;
+  for (const auto& r : read_scalars(run.scalars_file()))
+    if (r.tag.rfind("mu_gap/", 0) == 0) gap_history[r.tag][r.step] = r.value;
+  SeriesPanel history{"|mu_" + a + " - mu_" + b + "| per dimension over training (key elements of " + a + " and of " +
+                          b + ", rest averaged)",
+                      "iteration", "mean |mu difference|"};
+  std::vector<int64_t> shown = out["both"].get<std::vector<int64_t>>();
+  if (shown.size() > 8) shown.resize(8);
+  if (!gap_history.empty()) {
+    for (const auto& [step, v] : gap_history.begin()->second) history.x.push_back(static_cast<double>(step));
+    for (int64_t d : shown) {
+      history.names.push_back("dim " + std::to_string(d));
+      std::vector<double> y;
+      for (const auto& [step, v] : gap_history[dim_tag("mu_gap/", d)]) y.push_back(v);
+      history.y.push_back(y);
+    }
+    std::vector<double> rest(history.x.size(), 0.0);
+    int64_t n_rest = 0;
+    for (int64_t d = 0; d < k; ++d) {
+      if (std::find(shown.begin(), shown.end(), d) != shown.end()) continue;
+      size_t i = 0;
+      for (const auto& [step, v] : gap_history[dim_tag("mu_gap/", d)])
+        if (i < rest.size()) rest[i++] += v;
+      ++n_rest;
+    }
+    for (auto& v : rest) v /= static_cast<double>(std::max<int64_t>(1, n_rest));
+    history.names.push_back("mean of the other " + std::to_string(n_rest));
+    history.y.push_back(rest);
+  }
+  std::vector<SeriesPanel> fig4{
+      {"mean log-variance of q(s|o) per dimension (threshold " + std::to_string(x.logvar_threshold) + ")", "latent dim",
+       "log-variance", true, dims(k), {a, b}, {to_doubles(lv0), to_doubles(lv1)}},
+      {"final |mu_" + a + " - mu_" + b + "| per dimension", "latent dim", "mean |mu difference|", true, dims(k),
+       {"|mu_" + a + " - mu_" + b + "|"}, {to_doubles(gap)}}};
+  if (!history.x.empty()) fig4.push_back(history);
+  plot_panels(fig4, run.sub("plots/figure4.png"), "pair " + a + "-" + b + ": key elements");
+  plot_panels({{"sum |first-layer decoder weights| per latent dim (" + a + ")", "latent dim", "sum |w|", true, dims(k),
+                {a}, {to_doubles(mass)}},
+               {"mean |d frame / d z_k| (" + a + ", central differences at posterior means)", "latent dim",
+                "mean |d x / d z_k|", true, dims(k), {a}, {to_doubles(sens)}}},
+              run.sub("plots/figure6.png"), "pair " + a + "-" + b + ": decoder analysis of " + a, 2);
+  return out;
+}
+
+PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr<const pong::DatasetReader> train,
+                    std::shared_ptr<const pong::DatasetReader> validation, const std::string& dir, bool resume) {
+  const std::vector<std::string> views{"original", partner};
+  RunDir run(dir);
+  json run_config = x.resolved;
+  run_config.erase("partners");
+  run_config["partner"] = partner;
+  run_config["label"] = symbol(views[0]) + "-" + symbol(partner);
+  pong::SequenceLoader loader(train, views, x.corresponding);
+  pong::SequenceLoader val_loader(validation, views, /*corresponding=*/true);
+  const uint64_t stream = static_cast<uint64_t>(
+      std::find(pong::paper_view_names().begin(), pong::paper_view_names().end(), partner) -
+      pong::paper_view_names().begin());
+  torch::manual_seed(derive_seed(x.seed, stream));
+  Rng data_rng(derive_seed(x.seed, 100 + stream));
+  Rng val_rng(derive_seed(x.seed, 200));  // the same held-out sequences for every pair
+  const MultiViewBatch val = to_batch(val_loader.sample(static_cast<int>(x.eval.batch), static_cast<int>(x.eval.length), val_rng));
+
+  MultiViewLearner learner(make_model(x, 2, train->num_actions()), x.learner, views);
+  const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
+  if (!latest.empty()) {
+    CheckpointReader ck(latest, "pong_model");
+    learner.load(ck);
+    data_rng.set_state(ck.string("data_rng"));
+    ck.restore_torch_rng();
+    truncate_scalars(run.scalars_file(), learner.iterations());
+    std::fprintf(stderr, "resuming %s from %s (iteration %lld)\n", dir.c_str(), latest.c_str(),
+                 static_cast<long long>(learner.iterations()));
+  } else {
+    write_json_atomic(run.config_file(), run_config);
+  }
+  ScalarWriter log(run.scalars_file(), /*append=*/!latest.empty());
+  const MultiViewSource source = [&](int64_t b, int64_t l) {
+    return to_batch(loader.sample(static_cast<int>(b), static_cast<int>(l), data_rng));
+  };
+  const std::string pair = learner.pair_name(1);
+  auto checkpoint = [&] {
+    CheckpointWriter ck("pong_model");
+    learner.save(ck);
+    ck.add_string("data_rng", data_rng.state());
+    ck.add_torch_rng();
+    ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(learner.iterations()) + ".pt");
+    keep_last_checkpoints(run.checkpoints_dir(), 2);
+  };
+  json last_val = json::object();
+  auto evaluate = [&] {
+    const auto stats = learner.validate(val);
+    const int64_t it = learner.iterations();
+    for (const auto& [k, v] : stats) log.write(it, k, v);
+    log.write(it, "pair/L_t", stats.at("L_t/" + pair));
+    log.write(it, "pair/L_pt", stats.at("L_pt/" + pair));
+    const auto dev = learner.model()->parameters().front().device();
+    const auto o0 = flatten_sequences(val.frames[0]).to(dev), o1 = flatten_sequences(val.frames[1]).to(dev);
+    auto& m = learner.model();
+    m->eval();
+    const auto gap = to_doubles(mean_abs_mean_gap(m->view_model(0), o0, m->view_model(1), o1));
+    const auto lv0 = to_doubles(mean_log_variance(m->view_model(0), o0));
+    const auto lv1 = to_doubles(mean_log_variance(m->view_model(1), o1));
+    m->train();
+    for (int64_t d = 0; d < x.latent_dim; ++d) {
+      log.write(it, dim_tag("mu_gap/", d), gap[static_cast<size_t>(d)]);
+      log.write(it, dim_tag("logvar/" + views[0] + "/", d), lv0[static_cast<size_t>(d)]);
+      log.write(it, dim_tag("logvar/" + views[1] + "/", d), lv1[static_cast<size_t>(d)]);
+    }
+    last_val = stats;
+  };
+
+  const auto t0 = std::chrono::steady_clock::now();
+  Progress progress(x.name + " " + pair, x.iterations, "iterations");
+  if (learner.iterations() == 0) evaluate();
+  int64_t last_ckpt = learner.iterations();
+  bool stopped = false;
+  while (learner.iterations() < x.iterations) {
+    if (stop_requested()) {
+      stopped = true;
+      break;
+    }
+    const auto stats = learner.iteration(source);
+    const int64_t it = learner.iterations();
+    for (const auto& [k, v] : stats) log.write(it, k, v);
+    log.write(it, "pair/L_p", stats.at("L_p/" + views[0]) + stats.at("L_p/" + views[1]));
+    log.write(it, "pair/L_r", stats.at("L_r/" + views[0]) + stats.at("L_r/" + views[1]));
+    if (it % x.eval.every == 0 || it == x.iterations) evaluate();
+    char extra[160];
+    std::snprintf(extra, sizeof extra, "L_r %.1f L_p %.2f L_t %.1f", stats.at("L_r/" + views[1]),
+                  stats.at("L_p/" + views[1]), last_val.value("L_t/" + pair, 0.0));
+    progress.update(it, extra);
+    if (x.checkpoint_every > 0 && it - last_ckpt >= x.checkpoint_every) {
+      checkpoint();
+      last_ckpt = it;
+    }
+  }
+  checkpoint();
+  progress.finish(stopped ? "stopped" : "done");
+  PairResult out;
+  out.stopped = stopped;
+  if (stopped) return out;
+  pair_pictures(x, learner.model(), views, val, run);
+  out.summary = {{"pair", pair},
+                 {"iterations", learner.iterations()},
+                 {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
+                 {"final_validation", last_val},
+                 {"analysis", pair_analysis(x, learner.model(), views, val, run)}};
+  write_json_atomic(run.summary_file(), out.summary);
+  return out;
+}
+
+// ---- Benchmark: the cost of the authors' minibatches ----
+
+int64_t conv_vae_macs(torch::nn::Module& vae, bool decoder) {
+  int64_t macs = 0, size = decoder ? 1 : 64;
+  for (const auto& item : vae.named_modules("", false)) {
+    const bool in_decoder = item.key().rfind("decoder", 0) == 0;
+    if (in_decoder != decoder) continue;
+    if (auto* c = item.value()->as<torch::nn::Conv2d>()) {
+      const auto& o = c->options;
+      const int64_t k = (*o.kernel_size())[0], s = (*o.stride())[0];
+      size = (size - k) / s + 1;
+      macs += size * size * o.out_channels() * o.in_channels() * k * k;
+    } else if (auto* t = item.value()->as<torch::nn::ConvTranspose2d>()) {
+      const auto& o = t->options;
+      const int64_t k = (*o.kernel_size())[0], s = (*o.stride())[0];
+      macs += size * size * o.out_channels() * o.in_channels() * k * k;
+      size = (size - 1) * s + k;
+    } else if (auto* l = item.value()->as<torch::nn::Linear>()) {
+      macs += l->options.in_features() * l->options.out_features();
+    }
+  }
+  return macs;
+}
+
+double peak_rss_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
+
+int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> train, const RunDir& top) {
+  const std::string partner = x.partners.front();
+  pong::SequenceLoader loader(train, {"original", partner}, x.corresponding);
+  Rng rng(derive_seed(x.seed, 300));
+  torch::manual_seed(x.seed);
+  MultiViewLearner learner(make_model(x, 2, train->num_actions()), x.learner, {"original", partner});
+  auto& vae = *learner.model()->view_module(0);
+  const double enc = 2.0 * static_cast<double>(conv_vae_macs(vae, false));
+  const double dec = 2.0 * static_cast<double>(conv_vae_macs(vae, true));
+  const double frames = static_cast<double>(x.learner.batch * (x.learner.length + 1));
+  const double targets = static_cast<double>(x.learner.batch * x.learner.length);
+  const bool pixel = x.learner.loss.prediction_form == PredictionLossForm::kPixel;
+  // Forward + backward ~ 3x forward; per view. Prediction: encode all frames,
+  // (pixel form) decode the L predicted latents. Reconstruction: encode and
+  // decode all frames, plus the reference encoder's forward pass on view 0.
+  const double pred_flop = 2 * 3 * (frames * enc + (pixel ? targets * dec : 0.0));
+  const double rec_flop = 2 * 3 * frames * (enc + dec) + frames * enc;
+  std::vector<double> pred_s, rec_s;
+  const double rss_before = peak_rss_mib();
+  for (int64_t i = 0; i < x.benchmark_minibatches + 1; ++i) {  // the first of each is a warm-up
+    const auto batch = to_batch(loader.sample(static_cast<int>(x.learner.batch), static_cast<int>(x.learner.length), rng));
+    auto t = std::chrono::steady_clock::now();
+    learner.prediction_update(batch);
+    const double p = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    t = std::chrono::steady_clock::now();
+    learner.reconstruction_update(batch);
+    const double r = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    if (i > 0) {
+      pred_s.push_back(p);
+      rec_s.push_back(r);
+    }
+    std::fprintf(stderr, "minibatch %lld: prediction %.3f s, reconstruction %.3f s%s\n", static_cast<long long>(i), p,
+                 r, i == 0 ? " (warm-up)" : "");
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double e : v) s += e;
+    return s / static_cast<double>(v.size());
+  };
+  const double p = mean(pred_s), r = mean(rec_s);
+  const json result = {{"pair", "original-" + partner},
+                       {"threads", x.threads},
+                       {"device", x.device},
+                       {"batch", x.learner.batch},
+                       {"frames_per_sequence", x.learner.length + 1},
+                       {"prediction_loss", pixel ? "pixel" : "latent"},
+                       {"encoder_forward_gflop_per_frame", enc / 1e9},
+                       {"decoder_forward_gflop_per_frame", dec / 1e9},
+                       {"prediction_minibatch_gflop", pred_flop / 1e9},
+                       {"reconstruction_minibatch_gflop", rec_flop / 1e9},
+                       {"prediction_minibatch_s", p},
+                       {"reconstruction_minibatch_s", r},
+                       {"prediction_gflop_per_s", pred_flop / 1e9 / p},
+                       {"reconstruction_gflop_per_s", rec_flop / 1e9 / r},
+                       {"iteration_s_estimate", x.learner.prediction_minibatches * p + x.learner.reconstruction_minibatches * r},
+                       {"peak_rss_mib", peak_rss_mib()},
+                       {"peak_rss_mib_before_training", rss_before},
+                       {"minibatches_timed", pred_s.size()}};
+  write_json_atomic(top.sub("benchmark.json"), result);
+  std::printf("%s\n", result.dump(2).c_str());
+  return 0;
+}
+
+}  // namespace
+
+int run_pong_model(const ExperimentArgs& args) {
+  json config = load_experiment_config(args);
+  Config x = read_config(config);
+  init_runtime(x.threads, x.device);
+  install_stop_handler();
+  const std::string root = !args.resume.empty() ? args.resume : (!args.out.empty() ? args.out : "runs/" + x.name);
+  RunDir top(root);
+  write_json_atomic(top.config_file(), x.resolved);
+  auto train = open_dataset(x.train);
+  if (x.benchmark_minibatches > 0) return run_benchmark(x, train, top);
+  auto validation = open_dataset(x.validation);
+  std::fprintf(stderr, "%s: %zu pair(s), %lld iterations each (%lld + %lld minibatches of %lld x %lld), writing %s\n",
+               x.name.c_str(), x.partners.size(), static_cast<long long>(x.iterations),
+               static_cast<long long>(x.learner.prediction_minibatches),
+               static_cast<long long>(x.learner.reconstruction_minibatches), static_cast<long long>(x.learner.batch),
+               static_cast<long long>(x.learner.length + 1), root.c_str());
+
+  json summary = {{"name", x.name}, {"pairs", json::object()}};
+  std::vector<std::string> pair_dirs;
+  for (const auto& partner : x.partners) {
+    const std::string dir = root + "/original-" + partner;
+    pair_dirs.push_back(dir);
+    json s;
+    if (!args.resume.empty() && fs::exists(dir + "/summary.json")) {
+      s = load_json_file(dir + "/summary.json");
+    } else {
+      const PairResult r = run_pair(x, partner, train, validation, dir, !args.resume.empty());
+      if (r.stopped) {
+        std::fprintf(stderr, "stopped; continue with: --resume %s\n", root.c_str());
+        return 130;
+      }
+      s = r.summary;
+    }
+    summary["pairs"][s["pair"].get<std::string>()] = s;
+  }
+  // Every pair's reconstruction grid in one picture.
+  std::vector<cv::Mat> grids;
+  for (const auto& d : pair_dirs) {
+    cv::Mat m = cv::imread(d + "/images/reconstructions.png", cv::IMREAD_GRAYSCALE);
+    if (!m.empty() && (grids.empty() || m.cols == grids.front().cols)) grids.push_back(m);
+  }
+  if (!grids.empty()) {
+    cv::Mat all;
+    cv::vconcat(grids, all);
+    cv::imwrite(top.plots_dir() + "/reconstructions_all_pairs.png", all);
+  }
+  PlotOptions opt;
+  opt.tag_prefixes = {"pair/"};
+  opt.xlabel = "iteration";
+  opt.output = top.plots_dir() + "/figure3.png";
+  opt.title = x.name + ": pairwise models Go-{Gt,Gh,Gc,Gm} (L_p, L_r per minibatch; L_t, L_pt on held-out data)";
+  const std::string fig3 = plot_runs(pair_dirs, opt);
+  if (!fig3.empty()) summary["figure3"] = fig3;
+
+  if (x.world_models_enabled) {
+    const std::string dir = root + "/world_models";
+    if (!args.resume.empty() && fs::exists(dir + "/summary.json")) {
+      summary["world_models"] = load_json_file(dir + "/summary.json");
+    } else {
+      WorldModelsResult wm = run_world_models(x.world_models, train, validation, x.eval.batch, x.eval.length, x.seed,
+                                              x.latent_dim, x.logvar_threshold, dir, !args.resume.empty());
+      if (wm.stopped) {
+        std::fprintf(stderr, "stopped; continue with: --resume %s\n", root.c_str());
+        return 130;
+      }
+      summary["world_models"] = wm.summary;
+    }
+  }
+  write_json_atomic(top.summary_file(), summary);
+  std::printf("%s\n", summary.dump(2).c_str());
+  return 0;
+}
+
+}  // namespace mvrl
