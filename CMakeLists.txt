@@ -11,6 +11,20 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(MVRL_BUILD_TESTS "Build the Catch2 unit tests" ON)
+option(MVRL_USE_CCACHE "Compile through ccache when it is installed" ON)
+
+# ccache makes rebuilds in a second checkout (a git worktree) nearly free. The
+# sloppiness settings are what lets it cache translation units that use the
+# precompiled torch header; base_dir makes hits independent of the checkout path.
+if(MVRL_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(MVRL_CCACHE ccache)
+  if(MVRL_CCACHE)
+    get_filename_component(_mvrl_parent "${CMAKE_SOURCE_DIR}" DIRECTORY)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env
+        "CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime"
+        "CCACHE_BASEDIR=${_mvrl_parent}" ${MVRL_CCACHE})
+  endif()
+endif()
 
 # Every external dependency and the shared precompiled torch header. Included
 # (not add_subdirectory) so the imported targets are visible everywhere.
