@@ -1,4 +1,8 @@
 add_library(mvrl_algorithms STATIC
+  ddpg_her/ddpg_her_agent.cpp
+  ddpg_her/ddpg_her_config.cpp
+  ddpg_her/ddpg_her_trainers.cpp
+  ddpg_her/her_buffer.cpp
   evaluation.cpp
   gradient_step.cpp
   multi_view_model/losses.cpp

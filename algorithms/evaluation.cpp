@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <numeric>
 
+#include "envs/goal_env.h"
+
 namespace mvrl {
 
 torch::Tensor RandomPolicy::act(const VecObs& obs, bool) {
@@ -18,6 +20,11 @@ torch::Tensor RandomPolicy::act(const VecObs& obs, bool) {
 double EvalResult::mean_return() const {
   if (returns.empty()) return 0.0;
   return std::accumulate(returns.begin(), returns.end(), 0.0) / static_cast<double>(returns.size());
+}
+
+double EvalResult::success_rate() const {
+  if (successes.empty()) return std::nan("");
+  return std::accumulate(successes.begin(), successes.end(), 0.0) / static_cast<double>(successes.size());
 }
 
 double EvalResult::std_return() const {
@@ -35,7 +42,14 @@ EvalResult evaluate(Policy& policy, const EnvConfig& env, const ViewSchedule& sc
   EvalResult result;
   // Env i runs episodes i, i + num_envs, ...; only the first `episodes` count.
   int assigned = num_envs;
-  std::vector<std::pair<int, std::pair<double, int64_t>>> done;
+  struct Done {
+    int episode;
+    double ret;
+    int64_t length;
+    double success;
+    bool operator<(const Done& o) const { return episode < o.episode; }
+  };
+  std::vector<Done> done;
   std::vector<int> episode_of(static_cast<size_t>(num_envs));
   for (int i = 0; i < num_envs; ++i) episode_of[static_cast<size_t>(i)] = i;
   VecObs obs = vec.reset(seed);
@@ -46,7 +60,7 @@ EvalResult evaluate(Policy& policy, const EnvConfig& env, const ViewSchedule& sc
     torch::Tensor starts = torch::zeros({num_envs}, torch::kBool);
     for (const auto& e : s.episodes) {
       int& ep = episode_of[static_cast<size_t>(e.env)];
-      if (ep < episodes) done.push_back({ep, {e.ret, e.length}});
+      if (ep < episodes) done.push_back({ep, e.ret, e.length, episode_success(vec, e.env)});
       ep = assigned++;
       starts[e.env] = true;
     }
@@ -54,10 +68,14 @@ EvalResult evaluate(Policy& policy, const EnvConfig& env, const ViewSchedule& sc
     if (!s.episodes.empty()) policy.episode_start(starts);
   }
   std::sort(done.begin(), done.end());
+  bool reports_success = true;
   for (const auto& d : done) {
-    result.returns.push_back(d.second.first);
-    result.lengths.push_back(d.second.second);
+    result.returns.push_back(d.ret);
+    result.lengths.push_back(d.length);
+    reports_success = reports_success && d.success >= 0;
   }
+  if (reports_success)
+    for (const auto& d : done) result.successes.push_back(d.success);
   return result;
 }
 

@@ -11,7 +11,11 @@ namespace mvrl {
 struct EvalResult {
   std::vector<double> returns;
   std::vector<int64_t> lengths;
+  // Per episode, where the env reports info["is_success"] (goal-conditioned
+  // envs); empty otherwise.
+  std::vector<double> successes;
   double mean_return() const;
+  double success_rate() const;  // mean of successes; NaN when none are reported
   double std_return() const;
 };
 

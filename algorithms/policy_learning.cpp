@@ -37,6 +37,7 @@ struct Experiment {
   std::map<std::string, json> method_sections;  // raw, validated per run
   int64_t total_interactions = 0;
   double env_threshold = 0;  // the env's reward threshold, or "solved_return"
+  double solved_success = 0;  // > 0: solved once every view's test success rate reaches it
   EvalConfig eval;
   int64_t checkpoint_every = 0;
   bool plot = true;
@@ -60,6 +61,7 @@ Experiment read_experiment(const json& config) {
   if (e.methods.empty()) c.fail("methods", "expected at least one method");
   e.total_interactions = c.integer("total_interactions", Range::at_least(1));
   e.env_threshold = c.number("solved_return", make_env(e.env.name, e.env.options)->spec().reward_threshold);
+  e.solved_success = c.number("solved_success", 0.0, Range::closed(0, 1));
   auto ev = c.object_or_empty("eval");
   e.eval.every = ev.integer("every", std::max<int64_t>(1, e.total_interactions / 10), Range::at_least(1));
   e.eval.episodes = static_cast<int>(ev.integer("episodes", 10, Range::closed(1, 100000)));
@@ -128,7 +130,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   run_config[method] = section.resolved();
 
   int64_t next_eval = 0, eval_index = 0;
-  json last_eval = json::object();
+  json last_eval = json::object(), last_success = json::object();
   int64_t solved_at = -1;
   double solved_wall = -1, resumed_wall = 0;
   const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
@@ -138,6 +140,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     next_eval = ck.counter("next_eval");
     eval_index = ck.counter("eval_index");
     last_eval = ck.json_value("last_eval");
+    if (ck.has("json.last_success")) last_success = ck.json_value("last_success");
     solved_at = ck.counter("solved_at");
     solved_wall = ck.json_value("solved_wall").get<double>();
     resumed_wall = ck.json_value("wall_time").get<double>();
@@ -158,6 +161,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     ck.add_counter("next_eval", next_eval);
     ck.add_counter("eval_index", eval_index);
     ck.add_json("last_eval", last_eval);
+    ck.add_json("last_success", last_success);
     ck.add_counter("solved_at", solved_at);
     ck.add_json("solved_wall", solved_wall);
     ck.add_json("wall_time", elapsed() + resumed_wall);
@@ -173,7 +177,8 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   double eval_seconds = 0;
   auto evaluate_all = [&]() {
     const double e0 = elapsed();
-    double sum = 0;
+    double sum = 0, success_sum = 0, success_min = 1;
+    int success_views = 0;
     for (int v = 0; v < nv; ++v) {
       // The same test episodes at every evaluation, so curves compare like with like.
       const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), 7777 + static_cast<uint64_t>(v));
@@ -183,11 +188,26 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
       log.write(trainer->interactions(), "eval/return/" + name, r.mean_return());
       last_eval[name] = r.mean_return();
       sum += r.mean_return();
+      // Goal-conditioned envs (parking) also report the test success rate.
+      if (!r.successes.empty()) {
+        log.write(trainer->interactions(), "eval/success/" + name, r.success_rate());
+        last_success[name] = r.success_rate();
+        success_sum += r.success_rate();
+        success_min = std::min(success_min, r.success_rate());
+        ++success_views;
+      }
     }
     log.write(trainer->interactions(), "eval/return/mean", sum / nv);
     last_eval["mean"] = sum / nv;
+    if (success_views == nv) {
+      log.write(trainer->interactions(), "eval/success/mean", success_sum / nv);
+      last_success["mean"] = success_sum / nv;
+    }
     // The first evaluation at the env's "solved" return (CartPole-v0: 195).
-    if (solved_at < 0 && x.env_threshold != 0 && sum / nv >= x.env_threshold) {
+    // With "solved_success" (parking: 0.9), the first with that success rate in every view instead.
+    const bool solved = x.solved_success > 0 ? success_views == nv && success_min >= x.solved_success
+                                             : x.env_threshold != 0 && sum / nv >= x.env_threshold;
+    if (solved_at < 0 && solved) {
       solved_at = trainer->interactions();
       solved_wall = elapsed() + resumed_wall;
     }
@@ -227,6 +247,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                  {"interactions", trainer->interactions()},
                  {"wall_time_s", elapsed() + resumed_wall},
                  {"final_eval_return", last_eval},
+                 {"final_eval_success", last_success},
                  {"reward_threshold", x.env_threshold},
                  {"eval_time_s", eval_seconds},
                  {"training_interactions_per_s", training_rate(elapsed() - eval_seconds)},
@@ -261,7 +282,7 @@ int run_policy_learning(const ExperimentArgs& args) {
   json summary = {{"name", x.name}, {"methods", json::object()}};
   std::vector<std::string> run_dirs;
   for (const auto& m : x.methods) {
-    json finals = json::array();
+    json finals = json::array(), successes = json::array();
     for (int64_t s : x.seeds) {
       const std::string dir = root + "/" + m + "/seed_" + std::to_string(s);
       run_dirs.push_back(dir);
@@ -277,6 +298,14 @@ int run_policy_learning(const ExperimentArgs& args) {
         run_summary = o.summary;
       }
       finals.push_back(run_summary["final_eval_return"]);
+      if (run_summary.contains("final_eval_success") && run_summary["final_eval_success"].contains("mean"))
+        successes.push_back(run_summary["final_eval_success"]);
+    }
+    if (!successes.empty()) {
+      double sm = 0;
+      for (const auto& f : successes) sm += f["mean"].get<double>();
+      summary["methods"][m]["final_eval_success_mean"] = sm / static_cast<double>(successes.size());
+      summary["methods"][m]["final_eval_success_per_seed"] = successes;
     }
     double mean = 0;
     for (const auto& f : finals) mean += f.value("mean", 0.0);
@@ -303,7 +332,7 @@ int run_policy_learning(const ExperimentArgs& args) {
     PlotOptions opt;
     opt.tag_prefixes = {"eval/"};
     opt.output = top.plots_dir() + "/eval_return.png";
-    opt.title = x.name + ": test return per view (mean and min-max over seeds)";
+    opt.title = x.name + ": test return (and success, where reported) per view, mean and min-max over seeds";
     const std::string png = plot_runs(run_dirs, opt);
     if (!png.empty()) {
       summary["plots"] = {png};

@@ -1,7 +1,9 @@
 add_library(mvrl_envs STATIC
   cartpole.cpp
   env.cpp
+  goal_env.cpp
   multi_view_env.cpp
+  parking/parking_env.cpp
   pendulum.cpp
   pong/collect.cpp
   pong/dataset.cpp

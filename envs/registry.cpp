@@ -4,6 +4,8 @@
 
 #include "core/registry.h"
 #include "envs/cartpole.h"
+#include "envs/goal_env.h"
+#include "envs/parking/parking_env.h"
 #include "envs/pendulum.h"
 #include "envs/pong/pong_env.h"
 
@@ -40,6 +42,16 @@ Registry<EnvFactory>& registry() {
          p.game.cpu_speed = o.number("cpu_speed", 2.0, Range::at_least(0));
          p.game.cpu_rest_every = static_cast<int>(o.integer("cpu_rest_every", 8, Range::at_least(0)));
          return std::make_unique<PongEnv>(p);
+       }},
+      {"parking",
+       [](ConfigReader& o) -> std::unique_ptr<Env> {
+         ParkingOptions p;
+         p.layout = o.string("layout", std::string("current"), {"current", "2019"});
+         p.max_episode_steps = o.integer("max_episode_steps", 0, Range::at_least(0));
+         // Absent: the layout's rule (current: never the start spot; 2019: any spot).
+         if (o.has("goal_from_all_spots")) p.goal_from_all_spots = o.boolean("goal_from_all_spots", false);
+         p.collision_reward = o.number("collision_reward", -5.0);
+         return std::make_unique<ParkingEnv>(p);
        }},
   });
   return r;
@@ -91,7 +103,7 @@ EnvConfig read_env_config(ConfigReader& c) {
   for (size_t j = 0; j < views.size(); ++j) {
     auto& v = views[j];
     e.view_names.push_back(v.string("name", "view" + std::to_string(j)));
-    auto view = make_view(v);
+    auto view = make_view_for_env(make_view(v), *env);
     try {
       view->bind(env->spec().observation_space, env->spec());
     } catch (const std::invalid_argument& err) {
@@ -118,7 +130,7 @@ std::unique_ptr<MultiViewEnv> make_multi_view_env(const EnvConfig& config, const
   std::vector<std::unique_ptr<View>> views;
   for (const auto& v : config.views) {
     ConfigReader r(v, "env.views");
-    views.push_back(make_view(r));
+    views.push_back(make_view_for_env(make_view(r), *env));
   }
   return std::make_unique<MultiViewEnv>(std::move(env), std::move(views), config.view_names, schedule);
 }

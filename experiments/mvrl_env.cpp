@@ -2,6 +2,7 @@
 //   mvrl_env rollout --env NAME --seed S --steps N [--actions FILE] --out traj.csv
 //   mvrl_env bench   --env NAME [--num-envs N] [--steps S] [--threads T]
 //   mvrl_env frames  --env pong [--views all|original,mirror,...] --steps N --out DIR
+//   mvrl_env frames  --env parking --steps N --out DIR   (render() of envs without image views)
 // All take [--env-config FILE] (an "env" section as in experiment configs)
 // and [--option KEY=VALUE] (env options); the default views are the paper's
 // two: the original observation and the normalised + 2 dummy + noise 0.1 one
@@ -34,6 +35,7 @@ const char* kUsage =
     "usage: mvrl_env rollout --env NAME --seed S [--steps N] [--actions FILE] --out traj.csv\n"
     "       mvrl_env bench   --env NAME [--num-envs N] [--steps S] [--threads T]\n"
     "       mvrl_env frames  --env pong [--views all|NAME,NAME...] --steps N --out DIR [--seed S]\n"
+    "       mvrl_env frames  --env parking --steps N --out DIR (the env's render(), random actions)\n"
     "options for all: --env-config FILE (an \"env\" config section), --option KEY=VALUE (env option),\n"
     "  --views (Pong: all, or a comma list of original, transposed, hswapped, inverse, mirror)";
 
@@ -366,10 +368,41 @@ cv::Mat side_by_side(const cv::Mat& raw_rgb, const MultiViewObs& obs, const Mult
   return canvas;
 }
 
+// Envs without image views (parking): the env's own render() per step, as
+// PNGs and a video, under random actions.
+int frames_rendered(const Args& a, const EnvConfig& cfg) {
+  auto env = make_multi_view_env(cfg);
+  env->reset(a.seed);
+  const cv::Mat first = env->env().render();
+  if (first.empty()) throw std::invalid_argument("frames: env \"" + cfg.name + "\" cannot render");
+  const int64_t steps = a.steps > 0 ? a.steps : 200;
+  make_dirs(a.out);
+  const std::string video_file = a.out + "/" + cfg.name + ".avi";
+  cv::VideoWriter video(video_file, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0, first.size());
+  if (!video.isOpened()) throw std::runtime_error("frames: cannot write " + video_file + " (OpenCV MJPG writer)");
+  Rng rng(derive_seed(a.seed, 424242));
+  Progress progress("frames", steps, "frames");
+  for (int64_t t = 0; t < steps; ++t) {
+    cv::Mat bgr;
+    cv::cvtColor(env->env().render(), bgr, cv::COLOR_RGB2BGR);
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame_%05lld.png", static_cast<long long>(t));
+    if (!cv::imwrite(a.out + name, bgr)) throw std::runtime_error("frames: cannot write " + a.out + name);
+    video.write(bgr);
+    MultiViewStep s = env->step(random_action(env->action_space(), rng));
+    if (s.terminated || s.truncated) env->reset();
+    progress.update(t + 1);
+  }
+  progress.finish();
+  video.release();
+  std::fprintf(stderr, "wrote %lld PNG frames and %s\n", static_cast<long long>(steps), video_file.c_str());
+  return 0;
+}
+
 int frames(const Args& a) {
   if (a.out.empty()) throw std::invalid_argument("frames: --out DIR is required");
   EnvConfig cfg = env_config(a);
-  if (cfg.name != "pong") throw std::invalid_argument("frames: only --env pong has image views");
+  if (cfg.name != "pong") return frames_rendered(a, cfg);
   auto env = make_multi_view_env(cfg);
   for (const auto& s : env->view_spaces())
     if (s.shape.size() != 3 || s.shape[0] != 1)

@@ -11,11 +11,13 @@ add_executable(mvrl_tests
   test_checkpoint.cpp
   test_cartpole.cpp
   test_config.cpp
+  test_ddpg_her.cpp
   test_experiment.cpp
   test_gradient_step.cpp
   test_models.cpp
   test_multi_view_model.cpp
   test_multi_view_training.cpp
+  test_parking.cpp
   test_pendulum.cpp
   test_plot.cpp
   test_ppo.cpp

@@ -1,0 +1,284 @@
+#include "algorithms/ddpg_her/ddpg_her_agent.h"
+
+#include <chrono>
+#include <stdexcept>
+
+#include "algorithms/gradient_step.h"
+#include "algorithms/rl_math.h"
+#include "core/device.h"
+
+namespace mvrl {
+
+std::vector<Space> observation_part_spaces(const std::vector<Space>& view_spaces, int64_t goal_dim) {
+  std::vector<Space> out;
+  for (const auto& s : view_spaces) {
+    if (s.is_discrete() || s.flat_size() <= 2 * goal_dim)
+      throw std::invalid_argument("DDPG+HER: a view of a goal env must be a Box with more than " +
+                                  std::to_string(2 * goal_dim) + " entries ([observation, achieved, desired]), got " +
+                                  s.describe());
+    out.push_back(Space::box({s.flat_size() - 2 * goal_dim}, -kInf, kInf));
+  }
+  return out;
+}
+
+GoalObs split_goal_obs(const VecObs& obs, const ObservationAdapter& adapter, int64_t G) {
+  const int64_t n = obs.present.size(0);
+  VecObs parts;
+  parts.present = obs.present;
+  parts.active = obs.active;
+  auto achieved = torch::zeros({n, G}), desired = torch::zeros({n, G});
+  const auto present = obs.present.to(torch::kFloat32);
+  for (size_t j = 0; j < obs.views.size(); ++j) {
+    const auto v = obs.views[j].reshape({n, -1});
+    const int64_t d = v.size(1) - 2 * G;
+    parts.views.push_back(v.narrow(1, 0, d));
+    const auto w = present.select(1, static_cast<int64_t>(j)).unsqueeze(1);
+    achieved += w * v.narrow(1, d, G);
+    desired += w * v.narrow(1, d + G, G);
+  }
+  const auto count = present.sum(1, /*keepdim=*/true).clamp_min(1.0);
+  return {adapter.encode(parts), achieved / count, desired / count};
+}
+
+torch::Tensor DdpgHerPolicy::act(const VecObs& obs, bool deterministic) {
+  torch::NoGradGuard no_grad;
+  const GoalObs g = split_goal_obs(obs, agent_.adapter_, agent_.goal_dim_);
+  return agent_.to_env_actions(agent_.actions(g.obs, g.desired, !deterministic)).to(torch::kCPU);
+}
+
+DdpgHerAgent::DdpgHerAgent(const DdpgHerConfig& c, ObservationAdapter adapter, std::shared_ptr<const Env> goal_env,
+                           std::unique_ptr<VecEnv> env, int64_t total_interactions, std::string tag, uint64_t seed)
+    : config_(c), adapter_(std::move(adapter)), env_proto_(std::move(goal_env)), env_(std::move(env)),
+      tag_(std::move(tag)), policy_(*this) {
+  goal_env_ = env_proto_ ? as_goal_env(*env_proto_) : nullptr;
+  if (!goal_env_) throw std::invalid_argument("DDPG+HER needs a goal-conditioned env (e.g. parking)");
+  const Space& as = env_->action_space();
+  if (as.is_discrete()) throw std::invalid_argument("DDPG+HER needs a Box action space, got " + as.describe());
+  for (size_t i = 0; i < as.low.size(); ++i)
+    if (!std::isfinite(as.low[i]) || !std::isfinite(as.high[i]))
+      throw std::invalid_argument("DDPG+HER needs a bounded action space, got " + as.describe());
+  goal_dim_ = goal_env_->goal_dim();
+  action_dim_ = as.flat_size();
+  action_low_ = torch::tensor(as.low);
+  action_high_ = torch::tensor(as.high);
+  steps_per_cycle_ = c.steps_per_cycle > 0 ? c.steps_per_cycle : env_->spec().max_episode_steps;
+  if (steps_per_cycle_ <= 0)
+    throw std::invalid_argument("DDPG+HER: the env has no episode length; set steps_per_cycle");
+  const int64_t in = adapter_.dim() + goal_dim_;
+  auto mlp = [&](int64_t inputs, int64_t outputs) {
+    return Mlp(MlpOptions(inputs, c.hidden, outputs).activation(c.activation).orthogonal_init(false));
+  };
+  actor_ = mlp(in, action_dim_);
+  critic_ = mlp(in + action_dim_, 1);
+  actor_target_ = std::dynamic_pointer_cast<MlpImpl>(actor_->clone());
+  critic_target_ = std::dynamic_pointer_cast<MlpImpl>(critic_->clone());
+  const double eps = c.norm_eps * c.norm_eps;  // std >= norm_eps, as Baselines' Normalizer
+  obs_norm_ = ObsNormalizer(ObsNormalizerOptions(adapter_.dim()).clip(c.clip_range).epsilon(eps));
+  goal_norm_ = ObsNormalizer(ObsNormalizerOptions(goal_dim_).clip(c.clip_range).epsilon(eps));
+  const auto dev = runtime_device();
+  for (torch::nn::Module* m : std::initializer_list<torch::nn::Module*>{
+           actor_.get(), critic_.get(), actor_target_.get(), critic_target_.get(), obs_norm_.get(), goal_norm_.get()})
+    m->to(dev);
+  actor_opt_ = std::make_unique<FlatAdam>(actor_->parameters(), FlatAdamOptions{c.actor_lr});
+  critic_opt_ = std::make_unique<FlatAdam>(critic_->parameters(), FlatAdamOptions{c.critic_lr});
+  // No bigger than this agent will ever fill.
+  const int64_t capacity = std::max<int64_t>(1, std::min(c.buffer_size, total_interactions + interactions_per_cycle()));
+  buffer_ = std::make_unique<HerReplayBuffer>(capacity, adapter_.dim(), goal_dim_, action_dim_);
+  obs_ = env_->reset(seed);
+  pending_.resize(static_cast<size_t>(env_->num_envs()));
+}
+
+torch::Tensor DdpgHerAgent::input(const torch::Tensor& obs, const torch::Tensor& goal) const {
+  const double c = config_.clip_obs;
+  const auto dev = runtime_device();
+  return torch::cat({obs_norm_->normalize(obs.to(dev).clamp(-c, c)), goal_norm_->normalize(goal.to(dev).clamp(-c, c))}, 1);
+}
+
+torch::Tensor DdpgHerAgent::actions(const torch::Tensor& obs, const torch::Tensor& goal, bool explore) {
+  torch::NoGradGuard no_grad;
+  auto u = torch::tanh(actor_->forward(input(obs, goal))).to(torch::kCPU);
+  if (!explore) return u;
+  // Baselines: Gaussian noise, clip, then with probability random_eps a uniform action.
+  u = (u + config_.noise_eps * torch::randn_like(u)).clamp(-1.0, 1.0);
+  const auto random = torch::rand_like(u) * 2.0 - 1.0;
+  const auto pick = (torch::rand({u.size(0), 1}) < config_.random_eps).to(torch::kFloat32);
+  return u + pick * (random - u);
+}
+
+torch::Tensor DdpgHerAgent::to_env_actions(const torch::Tensor& unit) const {
+  return action_low_ + (unit + 1.0) * 0.5 * (action_high_ - action_low_);
+}
+
+void DdpgHerAgent::collect_step() {
+  const GoalObs cur = split_goal_obs(obs_, adapter_, goal_dim_);
+  const torch::Tensor u = actions(cur.obs, cur.desired, /*explore=*/true);
+  VecStep s = env_->step(to_env_actions(u));
+  GoalObs next = split_goal_obs(s.obs, adapter_, goal_dim_);
+  // An episode's last transition ends in its final observation, not the next episode's first.
+  const auto ended = (s.terminated | s.truncated);
+  if (!s.episodes.empty()) {
+    const GoalObs fin = split_goal_obs(s.final_obs, adapter_, goal_dim_);
+    const auto e = ended.unsqueeze(1);
+    next = {torch::where(e, fin.obs, next.obs), torch::where(e, fin.achieved, next.achieved),
+            torch::where(e, fin.desired, next.desired)};
+  }
+  for (int i = 0; i < env_->num_envs(); ++i) {
+    Pending& p = pending_[static_cast<size_t>(i)];
+    p.obs.push_back(cur.obs[i]);
+    p.obs_next.push_back(next.obs[i]);
+    p.achieved.push_back(cur.achieved[i]);
+    p.achieved_next.push_back(next.achieved[i]);
+    p.goal.push_back(cur.desired[i]);
+    p.action.push_back(u[i]);
+  }
+  for (const auto& e : s.episodes) finish_episode(e.env, episode_success(*env_, e.env));
+  obs_ = std::move(s.obs);
+}
+
+void DdpgHerAgent::finish_episode(int env, double success) {
+  Pending& p = pending_[static_cast<size_t>(env)];
+  HerEpisode e{torch::stack(p.obs), torch::stack(p.obs_next), torch::stack(p.achieved), torch::stack(p.achieved_next),
+               torch::stack(p.goal), torch::stack(p.action)};
+  buffer_->store_episode(e);
+  // The normalisers see what updates will see: observations, and goals both desired and achieved.
+  obs_norm_->update(e.obs.clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device()));
+  goal_norm_->update(torch::cat({e.goal, e.achieved_next}).clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device()));
+  period_["episodes"] += 1;
+  period_["success"] += success > 0 ? 1.0 : 0.0;
+  period_["episode_length"] += static_cast<double>(p.obs.size());
+  p = Pending{};
+}
+
+std::map<std::string, double> DdpgHerAgent::update() {
+  const auto dev = runtime_device();
+  const HerBatch b = buffer_->sample(config_.batch_size, config_.replay_strategy, config_.replay_k, *goal_env_);
+  const auto x = input(b.obs, b.goal), x_next = input(b.obs_next, b.goal);
+  const auto action = b.action.to(dev), reward = b.reward.to(dev).unsqueeze(1);
+  torch::Tensor target;
+  {
+    torch::NoGradGuard no_grad;
+    const auto next_action = torch::tanh(actor_target_->forward(x_next));
+    const auto next_q = critic_target_->forward(torch::cat({x_next, next_action}, 1));
+    // Rewards are <= 0, so returns lie in [-clip_return, 0].
+    target = (reward + config_.gamma * next_q).clamp(-config_.clip_return, 0.0);
+  }
+  const auto q = critic_->forward(torch::cat({x, action}, 1));
+  const auto critic_loss = (q - target).pow(2).mean();
+  gradient_step(*critic_opt_, critic_loss, GradientClip{});
+  const auto pi = torch::tanh(actor_->forward(x));
+  const auto q_pi = critic_->forward(torch::cat({x, pi}, 1));
+  const auto actor_loss = -q_pi.mean() + config_.action_l2 * pi.pow(2).mean();
+  gradient_step(*actor_opt_, actor_loss, GradientClip{});
+  ++updates_;
+  return {{"critic_loss", critic_loss.item<double>()},
+          {"actor_loss", actor_loss.item<double>()},
+          {"q", q.mean().item<double>()},
+          {"relabelled", b.relabelled.to(torch::kFloat32).mean().item<double>()}};
+}
+
+void DdpgHerAgent::update_targets() {
+  polyak_update(*actor_target_, *actor_, config_.polyak);
+  polyak_update(*critic_target_, *critic_, config_.polyak);
+}
+
+int64_t DdpgHerAgent::cycle(ScalarWriter& log, int64_t step_base) {
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  {
+    torch::NoGradGuard no_grad;
+    for (int64_t t = 0; t < steps_per_cycle_; ++t) collect_step();
+  }
+  const auto t1 = clock::now();
+  if (buffer_->size() > 0) {
+    for (int64_t k = 0; k < config_.batches; ++k) {
+      for (const auto& [name, v] : update()) period_[name] += v;
+      period_["updates"] += 1;
+    }
+    update_targets();
+  }
+  rollout_seconds_ += std::chrono::duration<double>(t1 - t0).count();
+  update_seconds_ += std::chrono::duration<double>(clock::now() - t1).count();
+  ++cycles_;
+  const int64_t step = step_base + interactions_per_cycle();
+  if (cycles_ % config_.cycles == 0) {
+    const double n = std::max(1.0, period_["updates"]), eps = std::max(1.0, period_["episodes"]);
+    for (const char* k : {"critic_loss", "actor_loss", "q", "relabelled"}) log.write(step, tag_ + k, period_[k] / n);
+    if (period_["episodes"] > 0) {
+      log.write(step, tag_ + "success", period_["success"] / eps);
+      log.write(step, tag_ + "episode_length", period_["episode_length"] / eps);
+    }
+    log.write(step, tag_ + "buffer_transitions", static_cast<double>(buffer_->size()));
+    period_.clear();
+  }
+  return interactions_per_cycle();
+}
+
+void DdpgHerAgent::save(CheckpointWriter& ckpt, const std::string& prefix) {
+  ckpt.add_module(prefix + "actor", *actor_);
+  ckpt.add_module(prefix + "critic", *critic_);
+  ckpt.add_module(prefix + "actor_target", *actor_target_);
+  ckpt.add_module(prefix + "critic_target", *critic_target_);
+  ckpt.add_module(prefix + "obs_norm", *obs_norm_);
+  ckpt.add_module(prefix + "goal_norm", *goal_norm_);
+  actor_opt_->save(ckpt, prefix + "actor_opt");
+  critic_opt_->save(ckpt, prefix + "critic_opt");
+  buffer_->save(ckpt, prefix + "buffer.");
+  ckpt.add_counter(prefix + "cycles", cycles_);
+  ckpt.add_counter(prefix + "updates", updates_);
+  ckpt.add_json(prefix + "period", period_);
+  ckpt.add_json(prefix + "env", env_->save_state());
+  for (size_t j = 0; j < obs_.views.size(); ++j) ckpt.add_tensor(prefix + "obs." + std::to_string(j), obs_.views[j]);
+  ckpt.add_tensor(prefix + "obs.present", obs_.present);
+  ckpt.add_tensor(prefix + "obs.active", obs_.active);
+  for (size_t i = 0; i < pending_.size(); ++i) {
+    const Pending& p = pending_[i];
+    const std::string k = prefix + "pending." + std::to_string(i) + ".";
+    ckpt.add_counter(k + "length", static_cast<int64_t>(p.obs.size()));
+    if (p.obs.empty()) continue;
+    ckpt.add_tensor(k + "obs", torch::stack(p.obs));
+    ckpt.add_tensor(k + "obs_next", torch::stack(p.obs_next));
+    ckpt.add_tensor(k + "achieved", torch::stack(p.achieved));
+    ckpt.add_tensor(k + "achieved_next", torch::stack(p.achieved_next));
+    ckpt.add_tensor(k + "goal", torch::stack(p.goal));
+    ckpt.add_tensor(k + "action", torch::stack(p.action));
+  }
+}
+
+void DdpgHerAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
+  ckpt.load_module(prefix + "actor", *actor_);
+  ckpt.load_module(prefix + "critic", *critic_);
+  ckpt.load_module(prefix + "actor_target", *actor_target_);
+  ckpt.load_module(prefix + "critic_target", *critic_target_);
+  ckpt.load_module(prefix + "obs_norm", *obs_norm_);
+  ckpt.load_module(prefix + "goal_norm", *goal_norm_);
+  actor_opt_->load(ckpt, prefix + "actor_opt");
+  critic_opt_->load(ckpt, prefix + "critic_opt");
+  buffer_->load(ckpt, prefix + "buffer.");
+  cycles_ = ckpt.counter(prefix + "cycles");
+  updates_ = ckpt.counter(prefix + "updates");
+  period_ = ckpt.json_value(prefix + "period").get<std::map<std::string, double>>();
+  env_->load_state(ckpt.json_value(prefix + "env"));
+  for (size_t j = 0; j < obs_.views.size(); ++j) obs_.views[j] = ckpt.tensor(prefix + "obs." + std::to_string(j));
+  obs_.present = ckpt.tensor(prefix + "obs.present");
+  obs_.active = ckpt.tensor(prefix + "obs.active");
+  for (size_t i = 0; i < pending_.size(); ++i) {
+    Pending& p = pending_[i];
+    p = Pending{};
+    const std::string k = prefix + "pending." + std::to_string(i) + ".";
+    if (ckpt.counter(k + "length") == 0) continue;
+    auto rows = [&](const char* name) {
+      const auto t = ckpt.tensor(k + name);
+      std::vector<torch::Tensor> v;
+      for (int64_t r = 0; r < t.size(0); ++r) v.push_back(t[r]);
+      return v;
+    };
+    p.obs = rows("obs");
+    p.obs_next = rows("obs_next");
+    p.achieved = rows("achieved");
+    p.achieved_next = rows("achieved_next");
+    p.goal = rows("goal");
+    p.action = rows("action");
+  }
+}
+
+}  // namespace mvrl

@@ -1,0 +1,111 @@
+// One DDPG + HER agent (Lillicrap et al. 2015; Andrychowicz et al. 2017, as
+// OpenAI Baselines' her/ddpg.py): a deterministic actor pi(o, g) and a
+// critic Q(o, g, a), their Polyak-averaged targets, running normalisers for
+// observations and goals, the HER replay buffer and the VecEnv it collects
+// from. cycle() is one Baselines cycle: collect, `batches` updates, one target
+// update. It reads top to bottom in ddpg_her_agent.cpp.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "algorithms/ddpg_her/ddpg_her_config.h"
+#include "algorithms/ddpg_her/her_buffer.h"
+#include "algorithms/flat_adam.h"
+#include "algorithms/policy.h"
+#include "algorithms/ppo/obs_adapter.h"
+#include "core/checkpoint.h"
+#include "core/scalars.h"
+#include "models/mlp.h"
+#include "models/normalizer.h"
+
+namespace mvrl {
+
+// A goal env's multi-view observation taken apart: what the adapter makes of
+// the views' observation parts, and the goals (the same in every view, as
+// views do not touch them; averaged over the present views).
+struct GoalObs {
+  torch::Tensor obs;       // [N, adapter.dim()]
+  torch::Tensor achieved;  // [N, G]
+  torch::Tensor desired;   // [N, G]
+};
+
+// `adapter` is built over the observation parts (views' sizes minus 2G).
+GoalObs split_goal_obs(const VecObs& obs, const ObservationAdapter& adapter, int64_t goal_dim);
+// The views' spaces with the goal entries removed, for building the adapter.
+std::vector<Space> observation_part_spaces(const std::vector<Space>& view_spaces, int64_t goal_dim);
+
+class DdpgHerAgent;
+
+class DdpgHerPolicy : public Policy {
+ public:
+  explicit DdpgHerPolicy(DdpgHerAgent& agent) : agent_(agent) {}
+  // deterministic: the actor's action; otherwise with the training exploration.
+  torch::Tensor act(const VecObs& obs, bool deterministic) override;
+
+ private:
+  DdpgHerAgent& agent_;
+};
+
+class DdpgHerAgent {
+ public:
+  // `goal_env` gives compute_reward for relabelling (any instance of the env).
+  DdpgHerAgent(const DdpgHerConfig& config, ObservationAdapter adapter, std::shared_ptr<const Env> goal_env,
+               std::unique_ptr<VecEnv> env, int64_t total_interactions, std::string tag, uint64_t seed);
+
+  // One cycle; logs train/* every `cycles` cycles at `step_base` + its
+  // interactions. Returns the environment interactions it used.
+  int64_t cycle(ScalarWriter& log, int64_t step_base);
+
+  Policy& policy() { return policy_; }
+  int64_t interactions_per_cycle() const { return steps_per_cycle_ * env_->num_envs(); }
+  const HerReplayBuffer& buffer() const { return *buffer_; }
+  int64_t updates() const { return updates_; }
+  double rollout_seconds() const { return rollout_seconds_; }
+  double update_seconds() const { return update_seconds_; }
+
+  // Actions in [-1, 1] for normalised-space inputs (raw o, g in, clipped and normalised here).
+  torch::Tensor actions(const torch::Tensor& obs, const torch::Tensor& goal, bool explore);
+  // Env actions (the action space's bounds) from [-1, 1].
+  torch::Tensor to_env_actions(const torch::Tensor& unit) const;
+  // One gradient update of critic and actor on a sampled batch; the losses.
+  std::map<std::string, double> update();
+  void update_targets();
+
+  void save(CheckpointWriter& ckpt, const std::string& prefix);
+  void load(CheckpointReader& ckpt, const std::string& prefix);
+
+ private:
+  friend class DdpgHerPolicy;
+  // The running episode of one env, row by row.
+  struct Pending {
+    std::vector<torch::Tensor> obs, obs_next, achieved, achieved_next, goal, action;
+  };
+
+  torch::Tensor input(const torch::Tensor& obs, const torch::Tensor& goal) const;  // clip, normalise, concat
+  void collect_step();
+  void finish_episode(int env, double success);
+
+  DdpgHerConfig config_;
+  ObservationAdapter adapter_;
+  std::shared_ptr<const Env> env_proto_;
+  const GoalEnv* goal_env_;
+  std::unique_ptr<VecEnv> env_;
+  std::string tag_;
+  int64_t goal_dim_, action_dim_, steps_per_cycle_;
+  torch::Tensor action_low_, action_high_;
+  Mlp actor_{nullptr}, critic_{nullptr}, actor_target_{nullptr}, critic_target_{nullptr};
+  ObsNormalizer obs_norm_{nullptr}, goal_norm_{nullptr};
+  std::unique_ptr<FlatAdam> actor_opt_, critic_opt_;
+  std::unique_ptr<HerReplayBuffer> buffer_;
+  DdpgHerPolicy policy_;
+  VecObs obs_;
+  std::vector<Pending> pending_;
+  int64_t cycles_ = 0, updates_ = 0;
+  double rollout_seconds_ = 0, update_seconds_ = 0;
+  // Sums over the current logging period (saved, so a resumed log is identical).
+  std::map<std::string, double> period_;
+};
+
+}  // namespace mvrl

@@ -1,0 +1,246 @@
+// DDPG + HER: the replay buffer's hindsight relabelling, target averaging,
+// learning on an easy goal task, and the parking trainers end to end.
+#include <filesystem>
+#include <fstream>
+
+#include "algorithms/ddpg_her/ddpg_her_agent.h"
+#include "algorithms/evaluation.h"
+#include "algorithms/policy_learning.h"
+#include "algorithms/rl_math.h"
+#include "core/scalars.h"
+#include "envs/registry.h"
+#include "test_helpers.h"
+
+using namespace mvrl;
+
+namespace {
+
+// An easy goal task: a point in the plane moved by 0.1 * action per step,
+// to within 0.1 of a goal; sparse reward -1 / 0, as the HER paper's tasks.
+class PointGoalEnv : public Env, public GoalEnv {
+ public:
+  PointGoalEnv() {
+    spec_.id = "point-goal";
+    spec_.observation_space = Space::box({6}, -2.0f, 2.0f);
+    spec_.action_space = Space::box({2}, -1.0f, 1.0f);
+    spec_.max_episode_steps = 20;
+  }
+  const EnvSpec& spec() const override { return spec_; }
+  std::vector<double> state() const override { return {x_, y_, gx_, gy_}; }
+  int64_t observation_dim() const override { return 2; }
+  int64_t goal_dim() const override { return 2; }
+  torch::Tensor compute_reward(const torch::Tensor& a, const torch::Tensor& d) const override {
+    return -((a - d).norm(2, 1) > 0.1).to(torch::kFloat32);
+  }
+  torch::Tensor is_success(const torch::Tensor& a, const torch::Tensor& d) const override {
+    return (a - d).norm(2, 1) <= 0.1;
+  }
+  bool last_step_success() const override { return success_; }
+
+ protected:
+  Vec do_reset() override {
+    x_ = y_ = 0;
+    do {
+      gx_ = rng().uniform(-0.8, 0.8);
+      gy_ = rng().uniform(-0.8, 0.8);
+    } while (std::hypot(gx_, gy_) < 0.3);
+    return obs();
+  }
+  StepResult do_step(const Vec& a) override {
+    x_ = std::clamp(x_ + 0.1 * a[0], -1.0, 1.0);
+    y_ = std::clamp(y_ + 0.1 * a[1], -1.0, 1.0);
+    StepResult r;
+    r.obs = obs();
+    const bool success = std::hypot(x_ - gx_, y_ - gy_) <= 0.1;
+    success_ = success;
+    r.reward = success ? 0.0 : -1.0;
+    r.terminated = success;
+    r.info["is_success"] = success ? 1.0 : 0.0;
+    return r;
+  }
+  nlohmann::json save_dynamics() const override { return state(); }
+  void load_dynamics(const nlohmann::json& s) override {
+    const auto v = s.get<std::vector<double>>();
+    x_ = v[0], y_ = v[1], gx_ = v[2], gy_ = v[3];
+  }
+
+ private:
+  Vec obs() const {
+    const float x = static_cast<float>(x_), y = static_cast<float>(y_);
+    return {x, y, x, y, static_cast<float>(gx_), static_cast<float>(gy_)};
+  }
+  EnvSpec spec_;
+  double x_ = 0, y_ = 0, gx_ = 0, gy_ = 0;
+  bool success_ = false;
+};
+
+EnvConfig point_env_config(int num_envs = 1) {
+  static bool registered = false;
+  if (!registered) {
+    register_env("test_point_goal", [](ConfigReader&) -> std::unique_ptr<Env> { return std::make_unique<PointGoalEnv>(); });
+    registered = true;
+  }
+  json j = {{"name", "test_point_goal"}, {"num_envs", num_envs}};
+  ConfigReader r(j, "env");
+  return read_env_config(r);
+}
+
+// Episode e of length T: achieved_next[t] = (e, t), the desired goal (100, 100).
+HerEpisode episode(int e, int64_t T) {
+  HerEpisode ep;
+  ep.obs = torch::zeros({T, 3});
+  ep.obs_next = torch::zeros({T, 3});
+  ep.achieved = torch::zeros({T, 2});
+  ep.achieved_next = torch::stack({torch::full({T}, static_cast<float>(e)), torch::arange(T).to(torch::kFloat32)}, 1);
+  ep.goal = torch::full({T, 2}, 100.0f);
+  ep.action = torch::zeros({T, 2});
+  return ep;
+}
+
+}  // namespace
+
+TEST_CASE("ddpg-her: HER relabelling: rewards from compute_reward, future goals from later in the same episode",
+          "[ddpg_her]") {
+  torch::manual_seed(0);
+  PointGoalEnv env;
+  HerReplayBuffer buf(100, 3, 2, 2);
+  const int64_t lengths[] = {5, 3, 7};
+  for (int e = 0; e < 3; ++e) buf.store_episode(episode(e, lengths[e]));
+  REQUIRE(buf.size() == 15);
+  for (const std::string strategy : {"future", "final", "episode"}) {
+    INFO(strategy);
+    const HerBatch b = buf.sample(4000, strategy, 4, env);
+    REQUIRE(b.reward.allclose(env.compute_reward(b.achieved_next, b.goal)));
+    const double relabelled = b.relabelled.to(torch::kFloat32).mean().item<double>();
+    REQUIRE(relabelled == Approx(0.8).margin(0.03));  // 1 - 1 / (1 + k)
+    for (int64_t i = 0; i < 4000; ++i) {
+      const int64_t t = b.index[i].item<int64_t>(), src = b.goal_source[i].item<int64_t>();
+      if (!b.relabelled[i].item<bool>()) {
+        REQUIRE(src == -1);
+        REQUIRE(b.goal[i][0].item<float>() == 100.0f);
+        continue;
+      }
+      const auto [start, end] = buf.episode_of(t);
+      REQUIRE(buf.episode_of(src) == std::make_pair(start, end));  // the same episode
+      if (strategy == "future") REQUIRE(src >= t);
+      if (strategy == "final") REQUIRE(src == end - 1);
+      // The goal is what that transition achieved: (episode, step within it).
+      REQUIRE(b.goal[i][1].item<float>() == static_cast<float>(src - start));
+      REQUIRE(b.goal[i][0].item<float>() == b.achieved_next[i][0].item<float>());
+    }
+    // Relabelled with a goal achieved at that very step: reward 0 (success).
+    const auto same = b.goal_source == b.index;
+    REQUIRE(same.any().item<bool>());
+    REQUIRE((b.reward.masked_select(same) == 0).all().item<bool>());
+  }
+  const HerBatch none = buf.sample(100, "none", 4, env);
+  REQUIRE_FALSE(none.relabelled.any().item<bool>());
+}
+
+TEST_CASE("ddpg-her: the ring buffer drops the oldest transitions and keeps episodes consistent", "[ddpg_her]") {
+  torch::manual_seed(1);
+  PointGoalEnv env;
+  HerReplayBuffer buf(10, 3, 2, 2);
+  for (int e = 0; e < 3; ++e) buf.store_episode(episode(e, 4));
+  REQUIRE(buf.size() == 10);
+  REQUIRE(buf.stored_total() == 12);
+  const HerBatch b = buf.sample(2000, "future", 4, env);
+  REQUIRE(b.index.min().item<int64_t>() >= 2);
+  const auto src = b.goal_source.masked_select(b.relabelled);
+  const auto idx = b.index.masked_select(b.relabelled);
+  REQUIRE((src >= idx).all().item<bool>());
+  REQUIRE((src < 12).all().item<bool>());
+  REQUIRE_THROWS_AS(buf.store_episode(episode(3, 11)), std::invalid_argument);
+}
+
+TEST_CASE("ddpg-her: Polyak averaging of target networks on known tensors", "[ddpg_her]") {
+  Mlp target(MlpOptions(3, {4}, 2)), online(MlpOptions(3, {4}, 2));
+  {
+    torch::NoGradGuard g;
+    for (auto& p : target->parameters()) p.fill_(2.0);
+    for (auto& p : online->parameters()) p.fill_(-1.0);
+  }
+  polyak_update(*target, *online, 0.95);
+  for (const auto& p : target->parameters()) REQUIRE(p.allclose(torch::full_like(p, 0.95 * 2.0 + 0.05 * -1.0)));
+  polyak_update(*target, *online, 0.95);
+  for (const auto& p : target->parameters())
+    REQUIRE(p.allclose(torch::full_like(p, 0.95 * (0.95 * 2.0 - 0.05) - 0.05)));
+}
+
+TEST_CASE("ddpg-her: a short run on an easy goal task improves the test success rate", "[ddpg_her]") {
+  torch::manual_seed(3);
+  const EnvConfig cfg = point_env_config();
+  DdpgHerConfig c;
+  c.hidden = {64, 64};
+  c.batch_size = 128;
+  c.batches = 20;
+  c.cycles = 10;
+  auto vec = std::make_unique<VecEnv>([&] { return make_multi_view_env(cfg); }, 2, 1);
+  auto adapter = ObservationAdapter::single(observation_part_spaces(vec->view_spaces(), 2), 0);
+  DdpgHerAgent agent(c, adapter, std::make_shared<PointGoalEnv>(), std::move(vec), 4000, "train/", 7);
+  const std::string dir = mvrl_test::temp_dir("ddpg_her_smoke");
+  ScalarWriter log(dir + "/scalars.csv");
+  const double before = evaluate(agent.policy(), cfg, ViewSchedule::fixed(0), 50, 99, 5).success_rate();
+  int64_t steps = 0;
+  while (steps < 4000) steps += agent.cycle(log, steps);
+  const EvalResult after = evaluate(agent.policy(), cfg, ViewSchedule::fixed(0), 50, 99, 5);
+  INFO("success before " << before << ", after " << after.success_rate());
+  REQUIRE(after.successes.size() == 50);
+  REQUIRE(after.success_rate() >= before + 0.3);
+}
+
+TEST_CASE("ddpg-her: parking runs log success per view, resume exactly, and refuse non-goal envs", "[ddpg_her]") {
+  const std::string dir = mvrl_test::temp_dir("ddpg_her_parking");
+  json c = {{"name", "parking_test"},
+            {"seeds", {0}},
+            {"threads", 1},
+            {"env",
+             {{"name", "parking"},
+              {"options", {{"layout", "2019"}, {"max_episode_steps", 25}}},
+              {"views", {{{"name", "original"}, {"type", "identity"}}, {{"name", "noisy"}, {"type", "paper_noisy"}}}}}},
+            {"methods", {"ddpg-her", "mv-mf-ddpg-her"}},
+            {"ddpg-her", {{"hidden", {16}}, {"batch_size", 16}, {"batches", 2}, {"cycles", 1}}},
+            {"mv-mf-ddpg-her", {{"hidden", {16}}, {"batch_size", 16}, {"batches", 2}, {"cycles", 1}}},
+            {"total_interactions", 400},
+            {"checkpoint_every", 100},
+            {"eval", {{"every", 100}, {"episodes", 2}, {"num_envs", 2}}},
+            {"plot", false}};
+  std::ofstream(dir + "/config.json") << c.dump(2);
+  ExperimentArgs a;
+  a.config_file = dir + "/config.json";
+  a.out = dir + "/full";
+  REQUIRE(run_policy_learning(a) == 0);
+  for (const std::string m : {"ddpg-her", "mv-mf-ddpg-her"}) {
+    INFO(m);
+    const std::string run = dir + "/full/" + m + "/seed_0";
+    std::set<std::string> tags;
+    std::vector<std::string> expected;
+    for (const auto& r : read_scalars(run + "/scalars.csv")) {
+      tags.insert(r.tag);
+      expected.push_back(std::to_string(r.step) + "," + r.tag + "," + std::to_string(r.value));
+    }
+    for (const char* t : {"eval/success/original", "eval/success/noisy", "eval/success/mean", "eval/return/mean"})
+      REQUIRE(tags.count(t) == 1);
+    const json summary = load_json_file(run + "/summary.json");
+    REQUIRE(summary["final_eval_success"].contains("mean"));
+    // Resume from the checkpoint at 300 interactions (the last two are kept): the same log.
+    std::filesystem::remove(run + "/summary.json");
+    std::filesystem::remove(run + "/checkpoints/ckpt_400.pt");
+    REQUIRE(std::filesystem::exists(run + "/checkpoints/ckpt_300.pt"));
+    ExperimentArgs resume;
+    resume.resume = dir + "/full";
+    REQUIRE(run_policy_learning(resume) == 0);
+    std::vector<std::string> got;
+    for (const auto& r : read_scalars(run + "/scalars.csv"))
+      got.push_back(std::to_string(r.step) + "," + r.tag + "," + std::to_string(r.value));
+    REQUIRE(got == expected);
+  }
+  json bad = c;
+  bad["env"] = {{"name", "cartpole"}};
+  bad["methods"] = {"ddpg-her"};
+  bad.erase("mv-mf-ddpg-her");
+  std::ofstream(dir + "/bad.json") << bad.dump(2);
+  a.config_file = dir + "/bad.json";
+  a.out = dir + "/bad";
+  MVRL_REQUIRE_THROWS_CONTAINING(run_policy_learning(a), "goal-conditioned");
+}
