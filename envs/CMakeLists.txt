@@ -1,4 +1,7 @@
 add_library(mvrl_envs STATIC
+  bullet/bullet_world.cpp
+  bullet/hopper.cpp
+  bullet/racecar.cpp
   cartpole.cpp
   env.cpp
   multi_view_env.cpp
@@ -19,3 +22,10 @@ add_library(mvrl_envs STATIC
 add_library(mvrl::envs ALIAS mvrl_envs)
 target_link_libraries(mvrl_envs PUBLIC mvrl::core mvrl::opencv)
 mvrl_reuse_torch_pch(mvrl_envs)
+
+# The Bullet files need neither torch nor its PCH, and must see Bullet's
+# double-precision define (see third_party/dependencies.cmake).
+target_link_libraries(mvrl_envs PRIVATE mvrl::bullet)
+set_source_files_properties(bullet/bullet_world.cpp bullet/hopper.cpp bullet/racecar.cpp PROPERTIES
+  SKIP_PRECOMPILE_HEADERS ON COMPILE_DEFINITIONS BT_USE_DOUBLE_PRECISION
+  INCLUDE_DIRECTORIES ${MVRL_BULLET_INCLUDE_DIR})

@@ -3,6 +3,8 @@
 #include <stdexcept>
 
 #include "core/registry.h"
+#include "envs/bullet/hopper.h"
+#include "envs/bullet/racecar.h"
 #include "envs/cartpole.h"
 #include "envs/pendulum.h"
 #include "envs/pong/pong_env.h"
@@ -40,6 +42,25 @@ Registry<EnvFactory>& registry() {
          p.game.cpu_speed = o.number("cpu_speed", 2.0, Range::at_least(0));
          p.game.cpu_rest_every = static_cast<int>(o.integer("cpu_rest_every", 8, Range::at_least(0)));
          return std::make_unique<PongEnv>(p);
+       }},
+      {"hopper",
+       [](ConfigReader& o) -> std::unique_ptr<Env> {
+         HopperOptions h;
+         h.max_episode_steps = o.integer("max_episode_steps", 1000, Range::at_least(0));
+         const auto q = o.numbers("init_joints", {});
+         if (!q.empty() && q.size() != 3) o.fail("init_joints", "expected 3 joint angles (thigh, leg, foot)");
+         if (q.size() == 3) h.init_joints = std::array<double, 3>{q[0], q[1], q[2]};
+         return std::make_unique<Hopper>(h);
+       }},
+      {"racecar",
+       [](ConfigReader& o) -> std::unique_ptr<Env> {
+         RacecarOptions r;
+         r.discrete = o.boolean("discrete", false);
+         r.max_episode_steps = o.integer("max_episode_steps", 1000, Range::at_least(0));
+         const auto b = o.numbers("ball", {});
+         if (!b.empty() && b.size() != 2) o.fail("ball", "expected the ball's world (x, y)");
+         if (b.size() == 2) r.ball = std::array<double, 2>{b[0], b[1]};
+         return std::make_unique<Racecar>(r);
        }},
   });
   return r;

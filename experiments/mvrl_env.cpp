@@ -2,13 +2,18 @@
 //   mvrl_env rollout --env NAME --seed S --steps N [--actions FILE] --out traj.csv
 //   mvrl_env bench   --env NAME [--num-envs N] [--steps S] [--threads T]
 //   mvrl_env frames  --env pong [--views all|original,mirror,...] --steps N --out DIR
+//   mvrl_env frames  --env hopper|racecar|cartpole --steps N --out DIR   (render(): PNGs + a video)
+// Bullet envs: --init-joints q1,q2,q3 (hopper start angles) and --ball X,Y
+// (racecar ball position) are shorthands for the env options init_joints / ball.
 // All take [--env-config FILE] (an "env" section as in experiment configs)
 // and [--option KEY=VALUE] (env options); the default views are the paper's
 // two: the original observation and the normalised + 2 dummy + noise 0.1 one
 // (for Pong: --views, default "all", the five image views of appendix C.1).
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -34,11 +39,13 @@ const char* kUsage =
     "usage: mvrl_env rollout --env NAME --seed S [--steps N] [--actions FILE] --out traj.csv\n"
     "       mvrl_env bench   --env NAME [--num-envs N] [--steps S] [--threads T]\n"
     "       mvrl_env frames  --env pong [--views all|NAME,NAME...] --steps N --out DIR [--seed S]\n"
+    "       mvrl_env frames  --env hopper|racecar|... --steps N --out DIR [--seed S]   (render() frames)\n"
+    "       --init-joints q1,q2,q3 (hopper start), --ball X,Y (racecar ball position)\n"
     "options for all: --env-config FILE (an \"env\" config section), --option KEY=VALUE (env option),\n"
     "  --views (Pong: all, or a comma list of original, transposed, hswapped, inverse, mirror)";
 
 struct Args {
-  std::string command, env = "cartpole", env_config, actions, out, views = "all";
+  std::string command, env = "cartpole", env_config, actions, out, views = "all", init_joints, ball;
   std::vector<std::string> options;
   uint64_t seed = 0;
   int64_t steps = -1;
@@ -82,6 +89,8 @@ Args parse(int argc, char** argv) {
     else if (f == "--actions") a.actions = value();
     else if (f == "--out") a.out = value();
     else if (f == "--views") a.views = value();
+    else if (f == "--init-joints") a.init_joints = value();
+    else if (f == "--ball") a.ball = value();
     else if (f == "--num-envs") a.num_envs = static_cast<int>(parse_int(f, value(), 1));
     else if (f == "--threads") a.threads = static_cast<int>(parse_int(f, value(), 1));
     else throw std::invalid_argument("unknown option " + f + "\n" + kUsage);
@@ -105,6 +114,27 @@ json pong_views_json(const std::string& list) {
   return views;
 }
 
+// "0.1,-0.2,0" -> [0.1, -0.2, 0], exactly n finite numbers.
+json number_list(const std::string& flag, const std::string& text, size_t n) {
+  json out = json::array();
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, ',');) {
+    size_t used = 0;
+    double x = 0;
+    try {
+      x = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != item.size() || !std::isfinite(x))
+      throw std::invalid_argument(flag + ": \"" + item + "\" is not a number");
+    out.push_back(x);
+  }
+  if (out.size() != n)
+    throw std::invalid_argument(flag + ": expected " + std::to_string(n) + " comma-separated numbers, got \"" + text + "\"");
+  return out;
+}
+
 EnvConfig env_config(const Args& a) {
   json section;
   if (!a.env_config.empty()) {
@@ -118,6 +148,8 @@ EnvConfig env_config(const Args& a) {
                                       json{{"name", "noisy"}, {"type", "paper_noisy"}}})}};
   }
   for (const auto& o : a.options) apply_override(section["options"], o);
+  if (!a.init_joints.empty()) section["options"]["init_joints"] = number_list("--init-joints", a.init_joints, 3);
+  if (!a.ball.empty()) section["options"]["ball"] = number_list("--ball", a.ball, 2);
   section["num_envs"] = a.num_envs;
   section["threads"] = a.threads;
   ConfigReader r(section, "env");
@@ -180,17 +212,33 @@ int rollout(const Args& a) {
   for (int j = 0; j < env->num_views(); ++j)
     for (int64_t k = 0; k < env->view_spaces()[j].flat_size(); ++k) out << ",obs_" << env->view_names()[j] << "_" << k;
   for (int64_t k = 0; k < as.flat_size(); ++k) out << ",action_" << k;
-  out << ",reward,terminated,truncated\n";
+  out << ",reward,terminated,truncated";
+  // The env's step info (for Hopper: each reward term), named by the first step.
+  std::vector<std::string> info_keys;
   int episode = 0;
   for (int64_t t = 0; t < steps; ++t) {
     const Vec act = actions.empty() ? random_action(as, rng) : actions[static_cast<size_t>(t)];
-    out << t << ',' << episode;
-    for (double s : env->env().state()) out << ',' << s;
+    std::ostringstream row;
+    row.precision(9);
+    row << t << ',' << episode;
+    for (double s : env->env().state()) row << ',' << s;
     for (const auto& v : obs.views)
-      for (float x : v) out << ',' << x;
-    for (float x : act) out << ',' << x;
+      for (float x : v) row << ',' << x;
+    for (float x : act) row << ',' << x;
     MultiViewStep s = env->step(act);
-    out << ',' << s.reward << ',' << s.terminated << ',' << s.truncated << '\n';
+    if (t == 0) {
+      for (const auto& kv : s.info) {
+        info_keys.push_back(kv.first);
+        out << ',' << kv.first;
+      }
+      out << '\n';
+    }
+    row << ',' << s.reward << ',' << s.terminated << ',' << s.truncated;
+    for (const auto& k : info_keys) {
+      const auto it = s.info.find(k);
+      row << ',' << (it == s.info.end() ? std::nan("") : it->second);
+    }
+    out << row.str() << '\n';
     obs = s.obs;
     if (s.terminated || s.truncated) {
       ++episode;
@@ -210,18 +258,21 @@ int bench(const Args& a) {
   const int64_t steps = a.steps > 0 ? a.steps : 200000;
   using clock = std::chrono::steady_clock;
   // Single env, the plain Env interface (no views), resets included.
-  double single_sps, multi_sps, vec_sps;
+  double single_sps, single_cpu_sps, multi_sps, vec_sps;
   {
     auto env = make_env(cfg.name, cfg.options);
     Rng rng(1);
     env->reset(a.seed);
     const Space as = env->spec().action_space;
     const auto t0 = clock::now();
+    const std::clock_t c0 = std::clock();
     for (int64_t t = 0; t < steps; ++t) {
       StepResult r = env->step(random_action(as, rng));
       if (r.terminated || r.truncated) env->reset();
     }
     single_sps = steps / std::chrono::duration<double>(clock::now() - t0).count();
+    // Per CPU second as well: on a shared machine wall time also counts other jobs.
+    single_cpu_sps = steps / (static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
   }
   {
     auto env = make_multi_view_env(cfg);
@@ -250,6 +301,7 @@ int bench(const Args& a) {
                {"views", cfg.view_names.size()},
                {"steps", steps},
                {"single_env_steps_per_s", std::round(single_sps)},
+               {"single_env_steps_per_cpu_s", std::round(single_cpu_sps)},
                {"multi_view_env_steps_per_s", std::round(multi_sps)},
                {"vec_env", {{"num_envs", a.num_envs}, {"threads", a.threads}, {"steps_per_s", std::round(vec_sps)}}}};
   std::cout << line.dump() << std::endl;
@@ -366,10 +418,40 @@ cv::Mat side_by_side(const cv::Mat& raw_rgb, const MultiViewObs& obs, const Mult
   return canvas;
 }
 
+// Any env that can render(): one PNG per step and a video, random actions.
+int render_frames(const Args& a, const EnvConfig& cfg) {
+  auto env = make_env(cfg.name, cfg.options);
+  const int64_t steps = a.steps > 0 ? a.steps : 200;
+  Rng rng(derive_seed(a.seed, 424242));
+  env->reset(a.seed);
+  cv::Mat first = env->render();
+  if (first.empty()) throw std::invalid_argument("frames: env \"" + cfg.name + "\" cannot render");
+  make_dirs(a.out);
+  const std::string video_file = a.out + "/" + cfg.name + ".avi";
+  cv::VideoWriter video(video_file, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30.0, first.size());
+  if (!video.isOpened()) throw std::runtime_error("frames: cannot write " + video_file + " (OpenCV MJPG writer)");
+  Progress progress("frames", steps, "frames");
+  for (int64_t t = 0; t < steps; ++t) {
+    cv::Mat bgr;
+    cv::cvtColor(env->render(), bgr, cv::COLOR_RGB2BGR);
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame_%05lld.png", static_cast<long long>(t));
+    if (!cv::imwrite(a.out + name, bgr)) throw std::runtime_error("frames: cannot write " + a.out + name);
+    video.write(bgr);
+    StepResult s = env->step(random_action(env->spec().action_space, rng));
+    if (s.terminated || s.truncated) env->reset();
+    progress.update(t + 1);
+  }
+  progress.finish();
+  video.release();
+  std::fprintf(stderr, "wrote %lld PNG frames and %s\n", static_cast<long long>(steps), video_file.c_str());
+  return 0;
+}
+
 int frames(const Args& a) {
   if (a.out.empty()) throw std::invalid_argument("frames: --out DIR is required");
   EnvConfig cfg = env_config(a);
-  if (cfg.name != "pong") throw std::invalid_argument("frames: only --env pong has image views");
+  if (cfg.name != "pong") return render_frames(a, cfg);
   auto env = make_multi_view_env(cfg);
   for (const auto& s : env->view_spaces())
     if (s.shape.size() != 3 || s.shape[0] != 1)

@@ -8,6 +8,7 @@ target_link_libraries(mvrl_catch_main PUBLIC Catch2::Catch2)
 # One test file per module, all in one executable (each file costs a compile;
 # one link keeps the build short on 2 cores). ctest sees every TEST_CASE.
 add_executable(mvrl_tests
+  test_bullet_envs.cpp
   test_checkpoint.cpp
   test_cartpole.cpp
   test_config.cpp
