@@ -1,6 +1,10 @@
 add_library(mvrl_algorithms STATIC
   evaluation.cpp
   gradient_step.cpp
+  model_based/gp_dynamics.cpp
+  model_based/learned_dynamics.cpp
+  model_based/mlp_dynamics.cpp
+  model_based/model_based_experiment.cpp
   multi_view_model/losses.cpp
   policy_learning.cpp
   flat_adam.cpp

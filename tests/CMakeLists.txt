@@ -12,6 +12,7 @@ add_executable(mvrl_tests
   test_cartpole.cpp
   test_config.cpp
   test_experiment.cpp
+  test_gp.cpp
   test_gradient_step.cpp
   test_models.cpp
   test_multi_view_model.cpp

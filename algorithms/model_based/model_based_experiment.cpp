@@ -1,0 +1,225 @@
+#include "algorithms/model_based/model_based_experiment.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "algorithms/evaluation.h"
+#include "algorithms/trainer.h"
+#include "core/progress.h"
+#include "core/run_dir.h"
+#include "core/runtime.h"
+#include "core/scalars.h"
+#include "core/signals.h"
+
+namespace mvrl {
+
+namespace {
+
+// Table 1 of the paper (interactions until success on Cartpole).
+const std::map<std::string, std::string>& paper_numbers() {
+  static const std::map<std::string, std::string> m{
+      {"pilco", "240"}, {"pilco-aug", "320"}, {"mlp-mb", "2334 ± 358"}, {"mv-mb", "381 ± 28"}};
+  return m;
+}
+
+struct Experiment {
+  std::string name;
+  std::vector<int64_t> seeds;
+  int threads = 1;
+  EnvConfig env;
+  std::vector<std::string> methods;
+  std::map<std::string, json> sections;
+  int64_t max_interactions = 0;
+  int64_t eval_every = 40;
+  int eval_episodes = 5;
+  std::vector<int64_t> eval_views;
+  double threshold = 195;
+  std::string results_markdown;
+  json resolved;
+};
+
+Experiment read_experiment(const json& config) {
+  ConfigReader c(config);
+  Experiment e;
+  e.name = c.string("name");
+  if (e.name.empty() || e.name.find('/') != std::string::npos) c.fail("name", "expected a non-empty name without '/'");
+  e.seeds = c.integers("seeds", {0, 1, 2, 3, 4}, Range::at_least(0));
+  if (e.seeds.empty()) c.fail("seeds", "expected at least one seed");
+  e.threads = static_cast<int>(c.integer("threads", 1, Range::closed(1, 256)));
+  auto env = c.object("env");
+  e.env = read_env_config(env);
+  e.methods = c.strings("methods", {"pilco", "pilco-aug", "mlp-mb"}, trainer_methods());
+  if (e.methods.empty()) c.fail("methods", "expected at least one method");
+  e.max_interactions = c.integer("max_interactions", 4000, Range::at_least(1));
+  e.threshold = c.number("solved_return", make_env(e.env.name, e.env.options)->spec().reward_threshold);
+  auto ev = c.object_or_empty("eval");
+  e.eval_every = ev.integer("every", 40, Range::at_least(1));
+  e.eval_episodes = static_cast<int>(ev.integer("episodes", 5, Range::closed(1, 1000)));
+  e.eval_views = ev.integers("views", {0}, Range::closed(0, static_cast<double>(e.env.view_names.size() - 1)));
+  if (e.eval_views.empty()) ev.fail("views", "expected at least one view");
+  ev.finish();
+  e.results_markdown = c.string("results_markdown", std::string());
+  for (const auto& m : e.methods) {
+    c.object_or_empty(m);  // validated when the trainer is built
+    e.sections[m] = config.contains(m) ? config[m] : json::object();
+  }
+  c.finish();
+  e.resolved = c.resolved();
+  return e;
+}
+
+// One method and seed: interactions at the first successful evaluation, or -1.
+json run_one(const Experiment& x, const std::string& method, int64_t seed, const std::string& dir) {
+  RunDir run(dir);
+  torch::manual_seed(static_cast<uint64_t>(seed));
+  TrainerContext ctx{x.env, static_cast<uint64_t>(seed), x.max_interactions};
+  ConfigReader section(x.sections.at(method), method);
+  auto trainer = make_trainer(method, section, ctx);
+  json run_config = x.resolved;
+  run_config.erase("seeds");
+  run_config.erase("methods");
+  run_config["method"] = method;
+  run_config["seed"] = seed;
+  run_config[method] = section.resolved();
+  write_json_atomic(run.config_file(), run_config);
+  ScalarWriter log(run.scalars_file());
+
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  Progress progress(x.name + " " + method + " seed " + std::to_string(seed), x.max_interactions, "steps");
+  int64_t solved_at = -1;
+  double last = 0, eval_s = 0;
+  while (trainer->interactions() < x.max_interactions && !stop_requested()) {
+    trainer->train_until(std::min(trainer->interactions() + x.eval_every, x.max_interactions), log);
+    const double e0 = elapsed();
+    double sum = 0;
+    for (int64_t v : x.eval_views) {
+      const int view = static_cast<int>(v);
+      // The same test episodes at every evaluation.
+      const EvalResult r = evaluate(trainer->policy_for_view(view), x.env, trainer->eval_schedule(view),
+                                    x.eval_episodes, derive_seed(static_cast<uint64_t>(seed), 7777 + v), 1);
+      log.write(trainer->interactions(), "eval/return/" + x.env.view_names[static_cast<size_t>(v)], r.mean_return());
+      sum += r.mean_return();
+    }
+    last = sum / static_cast<double>(x.eval_views.size());
+    log.write(trainer->interactions(), "eval/return/mean", last);
+    eval_s += elapsed() - e0;
+    progress.update(trainer->interactions(), "eval " + std::to_string(last));
+    if (last >= x.threshold) {
+      solved_at = trainer->interactions();
+      break;
+    }
+  }
+  progress.finish(solved_at >= 0 ? "solved at " + std::to_string(solved_at) : "not solved");
+  json summary = {{"method", method},
+                  {"seed", seed},
+                  {"interactions", trainer->interactions()},
+                  {"solved_at_interactions", solved_at >= 0 ? json(solved_at) : json(nullptr)},
+                  {"last_eval_return", last},
+                  {"threshold", x.threshold},
+                  {"wall_time_s", elapsed()},
+                  {"eval_time_s", eval_s},
+                  {"timing", trainer->timing()}};
+  if (!stop_requested()) write_json_atomic(run.summary_file(), summary);
+  return summary;
+}
+
+std::string format_mean_std(const std::vector<double>& v) {
+  double m = 0, s = 0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  for (double x : v) s += (x - m) * (x - m);
+  s = std::sqrt(s / static_cast<double>(v.size()));
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.0f ± %.0f", m, s);
+  return buf;
+}
+
+}  // namespace
+
+void write_markdown_section(const std::string& file, const std::string& id, const std::string& body) {
+  std::string text;
+  if (path_exists(file)) {
+    std::ifstream in(file);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    text = ss.str();
+  }
+  const std::string begin = "<!-- BEGIN " + id + " -->", end = "<!-- END " + id + " -->";
+  const std::string section = begin + "\n" + body + end;
+  const size_t b = text.find(begin), e = text.find(end);
+  if (b != std::string::npos && e != std::string::npos && e > b) {
+    text.replace(b, e + end.size() - b, section);
+  } else {
+    if (!text.empty() && text.back() != '\n') text += "\n";
+    text += "\n" + section + "\n";
+  }
+  write_file_atomic(file, text);
+}
+
+int run_model_based(const ExperimentArgs& args) {
+  if (!args.resume.empty()) throw std::invalid_argument("mvrl_model_based: --resume is not supported (runs are short)");
+  const json config = load_experiment_config(args);
+  Experiment x = read_experiment(config);
+  init_runtime(x.threads, "cpu");
+  install_stop_handler();
+  const std::string root = args.out.empty() ? "runs/" + x.name : args.out;
+  for (const auto& m : x.methods) {  // a bad method section fails before any run starts
+    ConfigReader section(x.sections.at(m), m);
+    make_trainer(m, section, TrainerContext{x.env, 0, x.max_interactions});
+    x.resolved[m] = section.resolved();
+  }
+  RunDir top(root);
+  write_json_atomic(top.config_file(), x.resolved);
+
+  json summary = {{"name", x.name}, {"methods", json::object()}};
+  std::ostringstream table;
+  table << "| method | interactions until success (mean ± std) | per seed | seeds solved | paper | wall-clock per seed (s) |\n"
+        << "| --- | --- | --- | --- | --- | --- |\n";
+  std::vector<std::pair<double, std::string>> order;
+  for (const auto& m : x.methods) {
+    std::vector<double> solved;
+    std::string per_seed;
+    double wall = 0;
+    for (int64_t s : x.seeds) {
+      const json r = run_one(x, m, s, root + "/" + m + "/seed_" + std::to_string(s));
+      if (stop_requested()) return 130;
+      wall += r["wall_time_s"].get<double>();
+      const bool ok = !r["solved_at_interactions"].is_null();
+      if (ok) solved.push_back(r["solved_at_interactions"].get<double>());
+      per_seed += (per_seed.empty() ? "" : ", ") +
+                  (ok ? std::to_string(r["solved_at_interactions"].get<int64_t>())
+                      : "> " + std::to_string(r["interactions"].get<int64_t>()));
+    }
+    const std::string paper = paper_numbers().count(m) ? paper_numbers().at(m) : "-";
+    char wall_s[32];
+    std::snprintf(wall_s, sizeof wall_s, "%.1f", wall / static_cast<double>(x.seeds.size()));
+    table << "| " << m << " | " << (solved.empty() ? "-" : format_mean_std(solved)) << " | " << per_seed << " | "
+          << solved.size() << "/" << x.seeds.size() << " | " << paper << " | " << wall_s << " |\n";
+    summary["methods"][m] = {{"solved", solved}, {"per_seed", per_seed}, {"paper", paper}};
+    double mean = 0;
+    for (double v : solved) mean += v;
+    // Unsolved seeds count as the cap, so a method that rarely solves ranks last.
+    mean = (mean + static_cast<double>((x.seeds.size() - solved.size()) * x.max_interactions)) /
+           static_cast<double>(x.seeds.size());
+    order.push_back({mean, m});
+  }
+  std::sort(order.begin(), order.end());
+  std::string ranking;
+  for (const auto& [v, m] : order) ranking += (ranking.empty() ? "" : " < ") + m;
+  table << "\nMeasured order (fewest interactions first; unsolved seeds counted at the cap of "
+        << x.max_interactions << "): " << ranking << "\n";
+  const std::string text = table.str();
+  std::printf("%s", text.c_str());
+  write_file_atomic(top.sub("table.md"), text);
+  summary["ranking"] = ranking;
+  write_json_atomic(top.summary_file(), summary);
+  if (!x.results_markdown.empty()) write_markdown_section(x.results_markdown, "table1 " + x.name, text);
+  return 0;
+}
+
+}  // namespace mvrl
