@@ -1,8 +1,9 @@
 // mvrl_gp_bench [--sizes 50,100,...] [--iterations K] [--queries M] [--threads T]
 // GP hyperparameter-fit and prediction time against the number of training
 // points, on Cartpole-shaped data (5 inputs: state and action; 4 outputs: the
-// state difference) from a smooth synthetic function. Prints a markdown table.
-#include <chrono>
+// state difference) from a smooth synthetic function. Prints a markdown table
+// of CPU times (use --threads 1 so CPU time is the single core's time).
+#include <ctime>
 #include <cstdio>
 #include <sstream>
 #include <string>
@@ -14,8 +15,14 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+// Process CPU time, not wall-clock: with one thread it is the work done, and
+// it stays meaningful on a shared machine where wall-clock is not.
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+double seconds_since(double t0) { return cpu_seconds() - t0; }
 
 torch::Tensor target(const torch::Tensor& x) {
   return torch::stack({torch::sin(x.select(1, 0)) + x.select(1, 4), torch::cos(x.select(1, 1)) * x.select(1, 2),
@@ -51,7 +58,7 @@ int body(int argc, char** argv) {
   }
   mvrl::init_runtime(threads, "cpu");
   torch::manual_seed(0);
-  std::printf("| points N | fit: %lld Adam steps (s) | per step (ms) | predict %lld means (ms) | with variances (ms) |\n",
+  std::printf("| points N | fit: %lld Adam steps (CPU s) | per step (CPU ms) | predict %lld means (CPU ms) | with variances (CPU ms) |\n",
               static_cast<long long>(iterations), static_cast<long long>(queries));
   std::printf("| --- | --- | --- | --- | --- |\n");
   const torch::Tensor xq = torch::randn({queries, 5});
@@ -60,15 +67,15 @@ int body(int argc, char** argv) {
     const torch::Tensor y = target(x) + 0.01 * torch::randn({n, 4});
     mvrl::Gp gp(mvrl::GpOptions(5, 4));
     gp->set_data(x, y);
-    auto t0 = Clock::now();
+    double t0 = cpu_seconds();
     mvrl::fit_gp_hyperparameters(gp, mvrl::GpFitOptions{iterations, 0.05, -1e30});  // no early stop
     const double fit_s = seconds_since(t0);
     gp->predict(xq);  // warm-up
     const int reps = 5;
-    t0 = Clock::now();
+    t0 = cpu_seconds();
     for (int r = 0; r < reps; ++r) gp->predict(xq);
     const double mean_ms = 1e3 * seconds_since(t0) / reps;
-    t0 = Clock::now();
+    t0 = cpu_seconds();
     for (int r = 0; r < reps; ++r) gp->predict(xq, true);
     const double var_ms = 1e3 * seconds_since(t0) / reps;
     std::printf("| %lld | %.3f | %.2f | %.2f | %.2f |\n", static_cast<long long>(n), fit_s,

@@ -2,9 +2,12 @@
 // (algorithms/model_based): closed-form posterior, marginal-likelihood
 // gradients, function recovery, subset of data, the MLP on a linear system.
 #include <cmath>
+#include <fstream>
+#include <iterator>
 
 #include "algorithms/model_based/gp_dynamics.h"
 #include "algorithms/model_based/mlp_dynamics.h"
+#include "algorithms/model_based/model_based_experiment.h"
 #include "tests/test_helpers.h"
 
 using namespace mvrl;
@@ -175,4 +178,17 @@ TEST_CASE("gp dynamics: predicts a linear system's next state", "[gp]") {
   const torch::Tensor delta = test.next_states - test.states;
   const torch::Tensor err = gp.predict(test.states, test.actions) - test.next_states;
   CHECK((err.pow(2).mean() / delta.var()).item<double>() < 0.01);
+}
+
+TEST_CASE("model-based experiment: the results section is replaced, not duplicated", "[gp][experiment]") {
+  const std::string file = mvrl_test::temp_dir("results") + "/results.md";
+  write_markdown_section(file, "table1 t", "first\n");
+  write_markdown_section(file, "other", "kept\n");
+  write_markdown_section(file, "table1 t", "second\n");
+  std::ifstream in(file);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK(text.find("second\n<!-- END table1 t -->") != std::string::npos);
+  CHECK(text.find("first") == std::string::npos);
+  CHECK(text.find("kept") != std::string::npos);
+  CHECK(text.find("<!-- BEGIN table1 t -->") == text.rfind("<!-- BEGIN table1 t -->"));
 }
