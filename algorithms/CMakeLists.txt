@@ -3,8 +3,15 @@ add_library(mvrl_algorithms STATIC
   gradient_step.cpp
   multi_view_model/learner.cpp
   multi_view_model/losses.cpp
+  mv_mb/latent_dynamics.cpp
+  mv_mb/mv_mb_trainer.cpp
+  mv_pt/episode_buffer.cpp
+  mv_pt/latent_model.cpp
+  mv_pt/mv_pt_trainer.cpp
+  mv_pt/random_rollouts.cpp
   policy_learning.cpp
   flat_adam.cpp
+  planning/planners.cpp
   ppo/obs_adapter.cpp
   ppo/ppo_agent.cpp
   ppo/ppo_config.cpp

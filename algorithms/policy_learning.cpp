@@ -27,6 +27,15 @@ struct EvalConfig {
   bool deterministic = true;
 };
 
+// Sensor robustness after training: test episodes with every view observed
+// while view `view`'s sensor fails with probability p per step.
+struct RobustnessConfig {
+  int view = 0;
+  std::vector<double> p;  // empty: not run
+  std::string failure = "zeros";
+  int episodes = 10;
+};
+
 struct Experiment {
   std::string name;
   std::vector<int64_t> seeds;
@@ -40,6 +49,8 @@ struct Experiment {
   EvalConfig eval;
   int64_t checkpoint_every = 0;
   bool plot = true;
+  bool plot_logx = false;  // interactions on a log axis (the paper's figure 5)
+  RobustnessConfig robustness;
   json resolved;
 };
 
@@ -68,6 +79,16 @@ Experiment read_experiment(const json& config) {
   ev.finish();
   e.checkpoint_every = c.integer("checkpoint_every", 0, Range::at_least(0));
   e.plot = c.boolean("plot", true);
+  e.plot_logx = c.boolean("plot_logx", false);
+  if (c.has("robustness")) {
+    auto rb = c.object("robustness");
+    const double nv = static_cast<double>(e.env.view_names.size());
+    e.robustness.view = static_cast<int>(rb.integer("view", 0, Range::closed(0, nv - 1)));
+    e.robustness.p = rb.numbers("p", {0.0, 0.25, 0.5, 0.75, 1.0}, Range::closed(0, 1));
+    e.robustness.failure = rb.string("failure", std::string("zeros"), {"zeros", "noise"});
+    e.robustness.episodes = static_cast<int>(rb.integer("episodes", 10, Range::closed(1, 100000)));
+    rb.finish();
+  }
   // Each method's own section, by the method's name ("ppo": {...}).
   for (const auto& m : e.methods) {
     auto sec = c.object_or_empty(m);
@@ -217,6 +238,25 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   progress.finish(stopped ? "stopped" : "eval " + (last_eval.contains("mean") ? last_eval["mean"].dump() : "-"));
   RunOutcome out;
   out.stopped = stopped;
+  json robustness = nullptr;
+  if (!stopped && !x.robustness.p.empty()) {
+    // Every view observed, one sensor failing; per-view agents act with the
+    // failing view's agent (it has no other sensor to fall back on).
+    robustness = {{"view", x.env.view_names[static_cast<size_t>(x.robustness.view)]},
+                  {"failure", x.robustness.failure}, {"p", x.robustness.p}, {"return", json::array()}};
+    for (double p : x.robustness.p) {
+      ViewSchedule sched = ViewSchedule::all();
+      sched.dropout = p;
+      sched.dropout_views = {x.robustness.view};
+      sched.failure = x.robustness.failure;
+      const uint64_t rs = derive_seed(static_cast<uint64_t>(seed), 9999);
+      EvalResult r = evaluate(trainer->policy_for_view(x.robustness.view), x.env, sched, x.robustness.episodes, rs,
+                              x.eval.num_envs, x.eval.deterministic);
+      robustness["return"].push_back(r.mean_return());
+    }
+    std::fprintf(stderr, "robustness (%s failing, p -> return): %s\n", robustness["view"].get<std::string>().c_str(),
+                 robustness["return"].dump().c_str());
+  }
   // This session's training speed (rollouts + updates, evaluation excluded).
   const int64_t start_interactions = resumed_from;
   auto training_rate = [&](double seconds) {
@@ -233,6 +273,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                  {"timing", trainer->timing()},
                  {"solved_at_interactions", solved_at >= 0 ? json(solved_at) : json(nullptr)},
                  {"solved_at_wall_time_s", solved_at >= 0 ? json(solved_wall) : json(nullptr)}};
+  if (!robustness.is_null()) out.summary["robustness"] = robustness;
   if (!stopped) write_json_atomic(run.summary_file(), out.summary);
   return out;
 }
@@ -290,6 +331,23 @@ int run_policy_learning(const ExperimentArgs& args) {
         if (rs["solved_at_interactions"].is_number()) solved.push_back(rs["solved_at_interactions"].get<double>());
       }
     summary["methods"][m]["solved_seeds"] = solved.size();
+    // Mean robustness curve over seeds (return against failure probability).
+    json rob_mean = nullptr;
+    int rob_runs = 0;
+    for (const auto& d : run_dirs)
+      if (d.rfind(root + "/" + m + "/", 0) == 0) {
+        const json rs = load_json_file(d + "/summary.json");
+        if (!rs.contains("robustness")) continue;
+        if (rob_mean.is_null()) rob_mean = rs["robustness"];
+        else
+          for (size_t i = 0; i < rob_mean["return"].size(); ++i)
+            rob_mean["return"][i] = rob_mean["return"][i].get<double>() + rs["robustness"]["return"][i].get<double>();
+        ++rob_runs;
+      }
+    if (!rob_mean.is_null()) {
+      for (auto& v : rob_mean["return"]) v = v.get<double>() / rob_runs;
+      summary["methods"][m]["robustness_mean"] = rob_mean;
+    }
     if (!solved.empty()) {
       double sm = 0;
       for (double v : solved) sm += v;
@@ -303,6 +361,7 @@ int run_policy_learning(const ExperimentArgs& args) {
     PlotOptions opt;
     opt.tag_prefixes = {"eval/"};
     opt.output = top.plots_dir() + "/eval_return.png";
+    opt.logx = x.plot_logx;
     opt.title = x.name + ": test return per view (mean and min-max over seeds)";
     const std::string png = plot_runs(run_dirs, opt);
     if (!png.empty()) {

@@ -6,6 +6,8 @@ namespace mvrl {
 std::unique_ptr<Trainer> make_random_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_ppo_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_mvmf_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerContext& ctx);
 
 namespace {
 
@@ -14,6 +16,8 @@ Registry<TrainerFactory>& registry() {
       {"random", make_random_trainer},
       {"ppo", make_ppo_trainer},
       {"mv-mf", make_mvmf_trainer},
+      {"mv-pt", make_mvpt_trainer},
+      {"mv-mb", make_mvmb_trainer},
   });
   return r;
 }

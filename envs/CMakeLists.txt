@@ -10,6 +10,7 @@ add_library(mvrl_envs STATIC
   pong/sequence_loader.cpp
   registry.cpp
   space.cpp
+  task_model.cpp
   thread_pool.cpp
   vec_env.cpp
   view.cpp

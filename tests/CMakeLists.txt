@@ -16,7 +16,9 @@ add_executable(mvrl_tests
   test_models.cpp
   test_multi_view_model.cpp
   test_multi_view_training.cpp
+  test_mv_pt.cpp
   test_pendulum.cpp
+  test_planning.cpp
   test_plot.cpp
   test_ppo.cpp
   test_rl_math.cpp

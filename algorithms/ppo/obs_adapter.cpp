@@ -26,7 +26,16 @@ ObservationAdapter ObservationAdapter::concat(const std::vector<Space>& spaces, 
   return a;
 }
 
+ObservationAdapter ObservationAdapter::function(std::function<torch::Tensor(const VecObs&)> f, int64_t dim) {
+  ObservationAdapter a;
+  a.kind = Kind::Custom;
+  a.custom = std::move(f);
+  a.custom_dim = dim;
+  return a;
+}
+
 int64_t ObservationAdapter::dim() const {
+  if (kind == Kind::Custom) return custom_dim;
   if (kind == Kind::SingleView) return view_dims.at(static_cast<size_t>(view));
   int64_t d = 0;
   for (auto x : view_dims) d += x;
@@ -35,6 +44,7 @@ int64_t ObservationAdapter::dim() const {
 
 torch::Tensor ObservationAdapter::encode(const VecObs& obs) const {
   const int64_t n = obs.present.size(0);
+  if (kind == Kind::Custom) return custom(obs);
   if (kind == Kind::SingleView) return obs.views.at(static_cast<size_t>(view)).reshape({n, -1});
   std::vector<torch::Tensor> parts;
   for (const auto& v : obs.views) parts.push_back(v.reshape({n, -1}));

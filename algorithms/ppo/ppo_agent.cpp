@@ -80,6 +80,7 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
     auto [dist, value] = model_->forward(x, config_.recurrent ? &state_ : nullptr);
     const torch::Tensor action = dist.sample();
     VecStep s = env_->step(action);
+    if (observer_) observer_(obs_, action, s);
 
     // A truncated episode's last state is not terminal: bootstrap from the
     // value of its final observation (computed with the state it ended in).

@@ -5,6 +5,7 @@
 // bottom in ppo_agent.cpp.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -49,6 +50,11 @@ class PpoAgent {
   // Returns the environment interactions it used.
   int64_t iterate(ScalarWriter& log, int64_t step_base);
 
+  // Called after every rollout step with the observation acted on, the
+  // action and the step's outcome (MV-PT keeps the agent's data for its model).
+  using StepObserver = std::function<void(const VecObs& obs, const torch::Tensor& action, const VecStep& step)>;
+  void set_step_observer(StepObserver f) { observer_ = std::move(f); }
+
   Policy& policy() { return policy_; }
   int64_t interactions_per_iteration() const { return config_.horizon * env_->num_envs(); }
   int64_t updates() const { return updates_; }
@@ -85,6 +91,7 @@ class PpoAgent {
   VecObs obs_;
   torch::Tensor starts_;  // bool [N]: obs_ begins an episode
   RecurrentState state_;
+  StepObserver observer_;
 };
 
 }  // namespace mvrl

@@ -1,0 +1,123 @@
+#include "algorithms/mv_pt/latent_model.h"
+
+#include <stdexcept>
+
+
+namespace mvrl {
+
+LatentModelOptions read_latent_model_options(ConfigReader& c) {
+  LatentModelOptions o;
+  o.latent_dim = c.integer("latent_dim", o.latent_dim, Range::closed(1, 1024));
+  o.memory_hidden = c.integer("memory_hidden", o.memory_hidden, Range::closed(1, 4096));
+  o.hidden = c.integers("hidden", o.hidden, Range::closed(1, 4096));
+  o.decoder_std = c.number("decoder_std", o.decoder_std, Range::positive());
+  auto l = c.object_or_empty("learner");
+  o.learner = read_learner_options(l);
+  l.finish();
+  return o;
+}
+
+LatentModel::LatentModel(const LatentModelOptions& options, const std::vector<Space>& view_spaces,
+                         const Space& action_space)
+    : options_(options) {
+  std::vector<ViewSpec> specs;
+  for (const auto& s : view_spaces) {
+    specs.push_back(ViewSpec::vector_view(s.flat_size(), options.hidden));
+    mean_.push_back(torch::zeros({s.flat_size()}));
+    std_.push_back(torch::ones({s.flat_size()}));
+  }
+  model_ = MultiViewModel(MultiViewModelOptions(specs, action_space.dim(), action_space.is_discrete())
+                              .latent_dim(options.latent_dim)
+                              .memory_hidden(options.memory_hidden));
+  learner_ = std::make_unique<MultiViewLearner>(model_, options.learner);
+}
+
+void LatentModel::set_scaling(const EpisodeBuffer& buffer) {
+  for (int64_t v = 0; v < num_views(); ++v) {
+    std::vector<torch::Tensor> all;
+    for (const auto& e : buffer.episodes())
+      if (e.frames[static_cast<size_t>(v)].defined()) all.push_back(e.frames[static_cast<size_t>(v)]);
+    if (all.empty()) continue;
+    const torch::Tensor x = torch::cat(all);
+    mean_[static_cast<size_t>(v)] = x.mean(0);
+    // Constant elements (the noisy view's dummy dimensions when noise is off) keep unit scale.
+    const torch::Tensor sd = (x - mean_[static_cast<size_t>(v)]).pow(2).mean(0).sqrt();
+    std_[static_cast<size_t>(v)] = torch::where(sd > 1e-6, sd, torch::ones_like(sd));
+  }
+}
+
+torch::Tensor LatentModel::scale(int64_t view, const torch::Tensor& obs) const {
+  const auto v = static_cast<size_t>(view);
+  return (obs - mean_[v]) / (std_[v] * options_.decoder_std);
+}
+
+torch::Tensor LatentModel::unscale(int64_t view, const torch::Tensor& x) const {
+  const auto v = static_cast<size_t>(view);
+  return x * (std_[v] * options_.decoder_std) + mean_[v];
+}
+
+torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs) const {
+  torch::NoGradGuard no_grad;
+  return model_->encode(view, scale(view, obs.reshape({obs.size(0), -1}))).mean;
+}
+
+torch::Tensor LatentModel::inferring_view(const VecObs& obs, int64_t preferred) const {
+  const int64_t n = obs.present.size(0);
+  const torch::Tensor present = obs.present.to(torch::kBool);
+  // First present view per row (argmax of the first true), the preferred one where present.
+  const torch::Tensor first = present.to(torch::kInt64).argmax(1);
+  torch::Tensor all_mode = torch::where(present.select(1, preferred), torch::full({n}, preferred, torch::kInt64), first);
+  all_mode = torch::where(present.any(1), all_mode, torch::full({n}, preferred, torch::kInt64));
+  return torch::where(obs.active >= 0, obs.active, all_mode);
+}
+
+torch::Tensor LatentModel::infer(const VecObs& obs, int64_t preferred) const {
+  const torch::Tensor which = inferring_view(obs, preferred);
+  const int64_t n = which.size(0);
+  torch::Tensor out = torch::zeros({n, latent_dim()});
+  for (int64_t v = 0; v < num_views(); ++v) {
+    const torch::Tensor rows = (which == v).nonzero().reshape({-1});
+    if (rows.numel() == 0) continue;
+    const torch::Tensor x = obs.views[static_cast<size_t>(v)].reshape({n, -1}).index_select(0, rows);
+    out.index_copy_(0, rows, infer(v, x));
+  }
+  return out;
+}
+
+ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
+  ModelStats mean;
+  const MultiViewSource source = [&](int64_t batch, int64_t length) {
+    const SequenceBatch b = buffer.sample(batch, length);
+    MultiViewBatch out;
+    for (int64_t v = 0; v < num_views(); ++v) {
+      const auto& f = b.frames[static_cast<size_t>(v)];
+      if (!f.defined())
+        throw std::runtime_error("multi-view model: view " + std::to_string(v) + " has no episode of " +
+                                 std::to_string(length) + " transitions or more to train on (lower learner.length)");
+      out.frames.push_back(scale(v, f));
+      out.actions.push_back(b.actions[static_cast<size_t>(v)]);
+    }
+    return out;
+  };
+  for (int64_t i = 0; i < iterations; ++i)
+    for (const auto& [k, v] : learner_->iteration(source)) mean[k] += v / static_cast<double>(iterations);
+  return mean;
+}
+
+void LatentModel::save(CheckpointWriter& ckpt, const std::string& prefix) const {
+  learner_->save(ckpt, prefix + "learner");
+  for (size_t v = 0; v < mean_.size(); ++v) {
+    ckpt.add_tensor(prefix + "mean." + std::to_string(v), mean_[v]);
+    ckpt.add_tensor(prefix + "std." + std::to_string(v), std_[v]);
+  }
+}
+
+void LatentModel::load(CheckpointReader& ckpt, const std::string& prefix) {
+  learner_->load(ckpt, prefix + "learner");
+  for (size_t v = 0; v < mean_.size(); ++v) {
+    mean_[v] = ckpt.tensor(prefix + "mean." + std::to_string(v));
+    std_[v] = ckpt.tensor(prefix + "std." + std::to_string(v));
+  }
+}
+
+}  // namespace mvrl

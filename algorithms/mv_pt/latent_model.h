@@ -1,0 +1,87 @@
+// The learned multi-view model as MV-PT and MV-MB use it on vector views:
+// a MultiViewModel (one MLP VAE per view, one shared LSTM memory), the
+// per-view scaling of observations it is trained on, and its training by
+// MultiViewLearner (the authors' schedule, algorithms/multi_view_model/
+// learner.h) on sequence windows drawn from an EpisodeBuffer.
+//
+// Scaling: observations are standardised per element with the statistics of
+// the first data the model sees (the random rollouts), then divided by
+// `decoder_std`: the VAE's decoder is a unit-variance Gaussian, and on raw
+// Cartpole observations (pole angle ~0.05 rad) a unit variance would let the
+// model ignore the angle, which is what balancing needs.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "algorithms/multi_view_model/learner.h"
+#include "algorithms/mv_pt/episode_buffer.h"
+#include "core/checkpoint.h"
+#include "core/config.h"
+#include "envs/space.h"
+#include "envs/vec_env.h"
+#include "models/multi_view_model.h"
+
+namespace mvrl {
+
+struct LatentModelOptions {
+  int64_t latent_dim = 8;
+  int64_t memory_hidden = 64;
+  std::vector<int64_t> hidden{64, 64};
+  double decoder_std = 0.2;  // in standard deviations of each observation element
+  // The learner's "learner" subsection; windows of `length` transitions,
+  // so episodes shorter than that train nothing.
+  MultiViewLearnerOptions learner;
+};
+
+// Reads a "model" section (every key optional, with a "learner"
+// subsection read by read_learner_options); the caller finishes it.
+LatentModelOptions read_latent_model_options(ConfigReader& c);
+
+using ModelStats = LearnerStats;
+
+class LatentModel {
+ public:
+  // The learner aligns every view to view 0's frozen VAE (L_H).
+  LatentModel(const LatentModelOptions& options, const std::vector<Space>& view_spaces, const Space& action_space);
+
+  int64_t latent_dim() const { return options_.latent_dim; }
+  int64_t num_views() const { return model_->num_views(); }
+  MultiViewModel& model() { return model_; }
+
+  // Fixes the per-view scaling from the buffer's data (views without data
+  // keep mean 0, std 1). Call once, before the first fit().
+  void set_scaling(const EpisodeBuffer& buffer);
+  torch::Tensor scale(int64_t view, const torch::Tensor& obs) const;    // raw -> model space
+  torch::Tensor unscale(int64_t view, const torch::Tensor& x) const;    // model space -> raw
+
+  // Posterior mean of s from one view's raw observations [N, d] (no gradients).
+  torch::Tensor infer(int64_t view, const torch::Tensor& obs) const;
+  // Row by row from a VecObs: the scheduled view where one is scheduled
+  // (obs.active >= 0); in "all" mode the `preferred` view if present, else
+  // the first present view (a failed sensor is replaced by another view).
+  torch::Tensor infer(const VecObs& obs, int64_t preferred) const;
+  // The view row i of `obs` is inferred from (the rule above), int64 [N].
+  torch::Tensor inferring_view(const VecObs& obs, int64_t preferred) const;
+
+  // `iterations` learner iterations on windows from `buffer` (every view
+  // needs an episode of at least `length` transitions); their mean stats.
+  ModelStats fit(const EpisodeBuffer& buffer, int64_t iterations);
+  // Gradient updates so far (prediction and reconstruction minibatches).
+  int64_t updates() const { return learner_->prediction_updates() + learner_->reconstruction_updates(); }
+
+  void save(CheckpointWriter& ckpt, const std::string& prefix) const;
+  void load(CheckpointReader& ckpt, const std::string& prefix);
+
+ private:
+  LatentModelOptions options_;
+  MultiViewModel model_{nullptr};
+  std::unique_ptr<MultiViewLearner> learner_;
+  std::vector<torch::Tensor> mean_, std_;
+};
+
+}  // namespace mvrl

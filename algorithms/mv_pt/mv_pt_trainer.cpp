@@ -1,0 +1,165 @@
+// MV-PT (paper algorithm 2): cross-view policy transfer through the learned
+// multi-view model.
+//   1. Random rollouts observed in every view (D_rand; paper: 20 for Cartpole).
+//   2. Fit the multi-view model (MLP VAE per view, shared LSTM memory).
+//   3. PPO (PpoAgent, unchanged) on the inferred latent s_t of the policy view
+//      (the one with the most data): its observation adapter is the model's
+//      encoder. The agent's episodes join the data (D_RL) and the model keeps
+//      training on them after every PPO iteration.
+//   4. In any other view the same policy acts on s_t inferred by that view's
+//      encoder (the adapter picks the encoder by the scheduled view).
+// interactions() counts every env step: random rollouts and PPO's.
+#include <chrono>
+
+#include "algorithms/mv_pt/latent_model.h"
+#include "algorithms/mv_pt/random_rollouts.h"
+#include "algorithms/ppo/ppo_agent.h"
+#include "algorithms/trainer.h"
+
+namespace mvrl {
+
+namespace {
+
+struct MvPtConfig {
+  int64_t random_rollouts = 20;  // episodes with the policy view
+  int64_t target_rollouts = -1;  // episodes with the other views (-1: random_rollouts)
+  int64_t policy_view = 0;
+  int64_t pretrain_iterations = 100;  // learner iterations on the random rollouts
+  int64_t model_iterations = 2;       // learner iterations after each PPO iteration
+  LatentModelOptions model;
+  PpoConfig ppo;
+};
+
+std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
+  std::vector<int64_t> d;
+  for (const auto& s : spaces) d.push_back(s.flat_size());
+  return d;
+}
+
+class MvPtTrainer : public Trainer {
+ public:
+  MvPtTrainer(const MvPtConfig& c, const TrainerContext& ctx)
+      : c_(c), ctx_(ctx), probe_(make_multi_view_env(ctx.env)),
+        buffer_(view_dims(probe_->view_spaces()), probe_->action_space().is_discrete(),
+                probe_->action_space().dim()),
+        model_(c.model, probe_->view_spaces(), probe_->action_space()) {
+    auto vec = std::make_unique<VecEnv>(
+        [this] { return make_multi_view_env(ctx_.env, ViewSchedule::fixed(static_cast<int>(c_.policy_view))); },
+        static_cast<int>(c.ppo.num_envs), ctx.env.threads);
+    recorder_ = std::make_unique<EpisodeRecorder>(vec->num_envs(), vec->num_views());
+    auto adapter = ObservationAdapter::function(
+        [this](const VecObs& obs) { return model_.infer(obs, c_.policy_view); }, model_.latent_dim());
+    agent_ = std::make_unique<PpoAgent>(c.ppo, adapter, std::move(vec), ctx.total_interactions, "train/",
+                                        derive_seed(ctx.seed, 31));
+    agent_->set_step_observer([this](const VecObs& obs, const torch::Tensor& a, const VecStep& s) {
+      for (Episode& e : recorder_->observe(obs, a, s)) buffer_.add(std::move(e));
+    });
+  }
+
+  int64_t interactions() const override { return interactions_; }
+
+  void train_until(int64_t target, ScalarWriter& log) override {
+    using clock = std::chrono::steady_clock;
+    if (!started_) {
+      const auto t0 = clock::now();
+      const int64_t others = c_.target_rollouts < 0 ? c_.random_rollouts : c_.target_rollouts;
+      random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, others, c_.policy_view,
+                                             derive_seed(ctx_.seed, 41), buffer_);
+      interactions_ += random_steps_;
+      const auto t1 = clock::now();
+      model_.set_scaling(buffer_);
+      log_model(log, model_.fit(buffer_, c_.pretrain_iterations));
+      random_seconds_ += std::chrono::duration<double>(t1 - t0).count();
+      model_seconds_ += std::chrono::duration<double>(clock::now() - t1).count();
+      log.write(interactions_, "train/random_interactions", static_cast<double>(random_steps_));
+      started_ = true;
+    }
+    while (interactions_ < target) {
+      interactions_ += agent_->iterate(log, interactions_);
+      const auto t0 = clock::now();
+      log_model(log, model_.fit(buffer_, c_.model_iterations));
+      model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
+    }
+  }
+
+  Policy& policy_for_view(int) override { return agent_->policy(); }
+
+  json timing() const override {
+    const double policy_s = agent_->rollout_seconds() + agent_->update_seconds();
+    return {{"random_rollout_s", random_seconds_},
+            {"rollout_s", agent_->rollout_seconds()},
+            {"policy_update_s", agent_->update_seconds()},
+            {"model_update_s", model_seconds_},
+            {"policy_updates", agent_->updates()},
+            {"model_updates", model_.updates()},
+            {"random_interactions", random_steps_},
+            {"policy_seconds_per_update", agent_->updates() ? agent_->update_seconds() / agent_->updates() : 0.0},
+            {"model_updates_per_s", model_seconds_ > 0 ? model_.updates() / model_seconds_ : 0.0},
+            {"interactions_per_s",
+             policy_s + model_seconds_ + random_seconds_ > 0
+                 ? static_cast<double>(interactions_) / (policy_s + model_seconds_ + random_seconds_)
+                 : 0.0}};
+  }
+
+  void save(CheckpointWriter& ckpt) override {
+    // Episodes still running are not saved: a resumed run starts recording
+    // at its agent's next episode.
+    ckpt.add_counter("interactions", interactions_);
+    ckpt.add_counter("random_steps", random_steps_);
+    ckpt.add_counter("started", started_ ? 1 : 0);
+    agent_->save(ckpt, "agent.");
+    model_.save(ckpt, "mvm.");
+    buffer_.save(ckpt, "data.");
+  }
+
+  void load(CheckpointReader& ckpt) override {
+    interactions_ = ckpt.counter("interactions");
+    random_steps_ = ckpt.counter("random_steps");
+    started_ = ckpt.counter("started") != 0;
+    agent_->load(ckpt, "agent.");
+    model_.load(ckpt, "mvm.");
+    buffer_.load(ckpt, "data.");
+    recorder_->clear();
+  }
+
+ private:
+  void log_model(ScalarWriter& log, const ModelStats& stats) {
+    for (const auto& [k, v] : stats) log.write(interactions_, "model/" + k, v);
+  }
+
+  MvPtConfig c_;
+  TrainerContext ctx_;
+  std::unique_ptr<MultiViewEnv> probe_;  // spaces only
+  EpisodeBuffer buffer_;
+  LatentModel model_;
+  std::unique_ptr<EpisodeRecorder> recorder_;
+  std::unique_ptr<PpoAgent> agent_;
+  bool started_ = false;
+  int64_t interactions_ = 0, random_steps_ = 0;
+  double random_seconds_ = 0, model_seconds_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerContext& ctx) {
+  MvPtConfig c;
+  const int64_t views = static_cast<int64_t>(ctx.env.view_names.size());
+  c.random_rollouts = section.integer("random_rollouts", c.random_rollouts, Range::closed(1, 1 << 20));
+  c.target_rollouts = section.integer("target_rollouts", c.target_rollouts, Range::closed(-1, 1 << 20));
+  c.policy_view = section.integer("policy_view", c.policy_view, Range::closed(0, static_cast<double>(views - 1)));
+  c.pretrain_iterations = section.integer("pretrain_iterations", c.pretrain_iterations, Range::at_least(0));
+  c.model_iterations = section.integer("model_iterations", c.model_iterations, Range::at_least(0));
+  auto model = section.object_or_empty("model");
+  c.model = read_latent_model_options(model);
+  model.finish();
+  auto ppo = section.object_or_empty("ppo");
+  c.ppo = read_ppo_config(ppo);
+  ppo.finish();
+  section.finish();
+  if (ctx.env.schedule.dropout > 0 || ctx.env.schedule.kind != ViewSchedule::Kind::All)
+    section.fail("policy_view", "mv-pt trains its policy in one view; give the env the schedule \"all\" without "
+                                "dropout (test schedules come from the evaluation)");
+  return std::make_unique<MvPtTrainer>(c, ctx);
+}
+
+}  // namespace mvrl

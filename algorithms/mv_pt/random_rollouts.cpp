@@ -1,0 +1,35 @@
+#include "algorithms/mv_pt/random_rollouts.h"
+
+#include <algorithm>
+
+#include "algorithms/policy.h"
+
+namespace mvrl {
+
+int64_t gather_random_rollouts(const EnvConfig& env, int64_t policy_episodes, int64_t other_episodes,
+                               int64_t policy_view, uint64_t seed, EpisodeBuffer& buffer) {
+  torch::NoGradGuard no_grad;
+  VecEnv vec([&env] { return make_multi_view_env(env, ViewSchedule::all()); }, 1, 1);
+  RandomPolicy policy(vec.action_space());
+  EpisodeRecorder recorder(1, vec.num_views());
+  VecObs obs = vec.reset(seed);
+  const int64_t episodes = std::max(policy_episodes, other_episodes);
+  int64_t done = 0, steps = 0;
+  while (done < episodes) {
+    const torch::Tensor a = policy.act(obs, false);
+    VecStep s = vec.step(a);
+    ++steps;
+    for (Episode& e : recorder.observe(obs, a, s)) {
+      for (int64_t v = 0; v < vec.num_views(); ++v) {
+        const bool keep = v == policy_view ? done < policy_episodes : done < other_episodes;
+        if (!keep) e.frames[static_cast<size_t>(v)] = torch::Tensor();
+      }
+      buffer.add(std::move(e));
+      ++done;
+    }
+    obs = std::move(s.obs);
+  }
+  return steps;
+}
+
+}  // namespace mvrl

@@ -1,0 +1,40 @@
+// The task as a function of (predicted) observations, for planning in a
+// model (MV-MB, and the GP/MLP baselines): every env that can be planned in
+// gives its reward and termination on batches of observations in the env's
+// own observation space (the "identity" view), so a planner can score
+// sequences a model predicts without the simulator.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "core/config.h"
+
+namespace mvrl {
+
+// Reward and termination as functions of (predicted) observation and action,
+// batched. `obs` is the observation the action leads to (o_{t+1} for a_t),
+// so a reward that depends on where the system goes (Cartpole: still inside
+// the thresholds) is scored on the prediction, not on what is already known.
+struct TaskModel {
+  // [P, O], action ([P] int64 or [P, A] float) -> [P] reward
+  std::function<torch::Tensor(const torch::Tensor& obs, const torch::Tensor& action)> reward;
+  // [P, O] -> [P] bool; undefined/empty function = never terminates
+  std::function<torch::Tensor(const torch::Tensor& obs)> terminated;
+};
+
+// Cartpole: 1 while the cart (|x| <= 2.4) and the pole (|theta| <= 12 deg)
+// are inside the thresholds, terminated outside them.
+TaskModel cartpole_task_model();
+// Pendulum: -(th^2 + 0.1 th_dot^2 + 0.001 u^2), th = atan2(sin, cos) of the
+// observation (cos th, sin th, th_dot), u clipped to +-2; never terminates.
+// Gym scores the state a torque starts from; here the one it leads to (the
+// same cost one step later, which is what a planner can influence).
+TaskModel pendulum_task_model();
+// By env name (registry name: "cartpole", "pendulum"); throws for envs
+// without one, naming those that have one.
+TaskModel make_task_model(const std::string& env_name);
+
+}  // namespace mvrl

@@ -1,0 +1,140 @@
+// MV-PT and MV-MB pieces: the latent policy's choice of encoder per view,
+// the episode buffer, interaction counting (random rollouts included), and
+// a tiny two-view task on which the policy acts in both views.
+#include "algorithms/evaluation.h"
+#include "algorithms/mv_mb/latent_dynamics.h"
+#include "algorithms/mv_pt/latent_model.h"
+#include "algorithms/mv_pt/random_rollouts.h"
+#include "algorithms/trainer.h"
+#include "core/scalars.h"
+#include "envs/registry.h"
+#include "test_helpers.h"
+
+using namespace mvrl;
+
+namespace {
+
+// Cartpole seen as itself and as a fixed linear mix of its 4 elements plus
+// 2 dummy zeros (a tiny second view the policy is never trained in).
+EnvConfig two_view_cartpole() {
+  json env = {{"name", "cartpole"},
+              {"views",
+               {{{"name", "original"}, {"type", "identity"}},
+                {{"name", "mixed"}, {"type", "paper_noisy"}, {"dummy_dims", 2}, {"noise_std", 0.0}}}}};
+  ConfigReader r(env, "env");
+  return read_env_config(r);
+}
+
+std::unique_ptr<Trainer> mvpt(const EnvConfig& env, json section, int64_t total = 10000) {
+  // Short windows: random Cartpole episodes last 8 to ~60 steps.
+  section["model"] = {{"learner", {{"length", 6}, {"batch", 16}, {"view_lr", 1e-3}}}};
+  ConfigReader r(section, "mv-pt");
+  return make_trainer("mv-pt", r, TrainerContext{env, 0, total});
+}
+
+}  // namespace
+
+TEST_CASE("mv-pt: each row is inferred by the scheduled view's encoder, or a present view in all mode", "[mv_pt]") {
+  torch::manual_seed(0);
+  const std::vector<Space> spaces{Space::box({4}, -kInf, kInf), Space::box({6}, -kInf, kInf)};
+  LatentModel m(LatentModelOptions{}, spaces, Space::discrete(2));
+  VecObs obs;
+  obs.views = {torch::randn({4, 4}), torch::randn({4, 6})};
+  obs.active = torch::tensor({0, 1, -1, -1}, torch::kInt64);
+  obs.present = torch::tensor({1, 0, 0, 1, 0, 1, 1, 1}, torch::kUInt8).reshape({4, 2});
+  REQUIRE(m.inferring_view(obs, 0).equal(torch::tensor({0, 1, 1, 0}, torch::kInt64)));
+  REQUIRE(m.inferring_view(obs, 1).equal(torch::tensor({0, 1, 1, 1}, torch::kInt64)));
+  const torch::Tensor z = m.infer(obs, 0);
+  REQUIRE(z.sizes().vec() == std::vector<int64_t>{4, m.latent_dim()});
+  REQUIRE(torch::allclose(z[0], m.infer(0, obs.views[0].slice(0, 0, 1))[0]));
+  REQUIRE(torch::allclose(z[1], m.infer(1, obs.views[1].slice(0, 1, 2))[0]));
+  REQUIRE(torch::allclose(z[2], m.infer(1, obs.views[1].slice(0, 2, 3))[0]));
+  REQUIRE(torch::allclose(z[3], m.infer(0, obs.views[0].slice(0, 3, 4))[0]));
+}
+
+TEST_CASE("mv-pt: random rollouts keep the policy view and the other views separately", "[mv_pt]") {
+  const EnvConfig env = two_view_cartpole();
+  EpisodeBuffer buffer({4, 6}, true, 2);
+  const int64_t steps = gather_random_rollouts(env, 5, 2, 0, 7, buffer);
+  REQUIRE(buffer.num_episodes() == 5);
+  REQUIRE(buffer.transitions(0) == steps);  // every step is an interaction and was kept for view 0
+  REQUIRE(buffer.transitions(1) < steps);
+  REQUIRE(buffer.transitions(1) == buffer.episodes()[0].length() + buffer.episodes()[1].length());
+  REQUIRE(buffer.richest_view() == 0);
+  const SequenceBatch b = buffer.sample(3, 4);
+  REQUIRE(b.frames[0].sizes().vec() == std::vector<int64_t>{3, 5, 4});
+  REQUIRE(b.frames[1].sizes().vec() == std::vector<int64_t>{3, 5, 6});
+  REQUIRE(b.actions[0].sizes().vec() == std::vector<int64_t>{3, 4});
+  // Frame t+1 of an episode follows from frame t: the cart moves by tau * x_dot.
+  const auto& e = buffer.episodes()[0];
+  REQUIRE(e.frames[0][1][0].item<double>() ==
+          Approx(e.frames[0][0][0].item<double>() + 0.02 * e.frames[0][0][1].item<double>()).margin(1e-6));
+  REQUIRE(torch::allclose(b.frames[1].slice(2, 4, 6), torch::zeros({3, 5, 2})));  // the dummy dimensions
+}
+
+TEST_CASE("mv-pt: interactions count the random rollouts and every PPO step", "[mv_pt]") {
+  const EnvConfig env = two_view_cartpole();
+  auto t = mvpt(env, {{"random_rollouts", 4},
+                      {"target_rollouts", 2},
+                      {"pretrain_iterations", 1},
+                      {"model_iterations", 1},
+                      {"ppo", {{"horizon", 64}, {"epochs", 1}}}});
+  REQUIRE(t->interactions() == 0);
+  const std::string dir = mvrl_test::temp_dir("mvpt_count");
+  ScalarWriter log(dir + "/scalars.csv");
+  t->train_until(1, log);  // the random rollouts alone pass 1 interaction
+  const int64_t random = t->timing()["random_interactions"];
+  REQUIRE(random >= 4 * 8);  // a random Cartpole episode lasts at least 8 steps
+  REQUIRE(t->interactions() == random);
+  REQUIRE(t->timing()["policy_updates"] == 0);
+  t->train_until(random + 100, log);  // two PPO iterations of 64 steps
+  const json timing = t->timing();
+  REQUIRE(timing["policy_updates"] == 2);
+  REQUIRE(t->interactions() == random + 2 * 64);
+  REQUIRE(timing["model_updates"] == 3 * (20 + 10));  // three learner iterations of 20 + 10 minibatches
+}
+
+TEST_CASE("mv-pt: a latent policy trained in one view acts in both on a tiny two-view task", "[mv_pt]") {
+  // The model learns one latent state for both views from 20 random
+  // rollouts; the (briefly trained) policy then takes nearly the same
+  // actions from either view's observation of the same states.
+  torch::manual_seed(3);
+  const EnvConfig env = two_view_cartpole();
+  auto t = mvpt(env, {{"random_rollouts", 20},
+                      {"pretrain_iterations", 50},
+                      {"model_iterations", 0},
+                      {"ppo", {{"horizon", 256}}}});
+  const std::string dir = mvrl_test::temp_dir("mvpt_two_view");
+  ScalarWriter log(dir + "/scalars.csv");
+  t->train_until(2000, log);
+  // The same states in both views: all views present, once acted on through
+  // view 0 (active 0) and once through view 1 (active 1).
+  auto probe = make_multi_view_env(env, ViewSchedule::all());
+  Policy& pi = t->policy_for_view(1);
+  REQUIRE(&pi == &t->policy_for_view(0));  // one policy for every view
+  std::vector<torch::Tensor> v0, v1;
+  MultiViewObs o = probe->reset(11);
+  for (int i = 0; i < 200; ++i) {
+    v0.push_back(torch::tensor(o.views[0]));
+    v1.push_back(torch::tensor(o.views[1]));
+    auto s = probe->step(Vec{static_cast<float>(i % 3 == 0)});
+    o = (s.terminated || s.truncated) ? probe->reset() : s.obs;
+  }
+  VecObs batch;
+  batch.views = {torch::stack(v0), torch::stack(v1)};
+  batch.present = torch::ones({200, 2}, torch::kUInt8);
+  batch.active = torch::zeros({200}, torch::kInt64);
+  const torch::Tensor a0 = pi.act(batch, true);
+  batch.active = torch::ones({200}, torch::kInt64);
+  const torch::Tensor a1 = pi.act(batch, true);
+  const double agree = a0.eq(a1).to(torch::kFloat32).mean().item<double>();
+  INFO("actions agreeing between the views: " << agree);
+  REQUIRE(agree > 0.85);
+  const double pushes_right = a0.to(torch::kFloat32).mean().item<double>();
+  INFO("share of action 1 in view 0: " << pushes_right);
+  REQUIRE(pushes_right > 0.1);  // not one constant action (that would agree trivially)
+  REQUIRE(pushes_right < 0.9);
+  // And it runs as a test policy in the untrained view.
+  const EvalResult r = evaluate(pi, env, ViewSchedule::fixed(1), 2, 5, 2);
+  REQUIRE(r.returns.size() == 2);
+}
