@@ -6,6 +6,11 @@ namespace mvrl {
 std::unique_ptr<Trainer> make_random_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_ppo_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_mvmf_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_pilco_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_pilco_aug_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mlp_mb_trainer(ConfigReader& section, const TrainerContext& ctx);
 
 namespace {
 
@@ -14,6 +19,11 @@ Registry<TrainerFactory>& registry() {
       {"random", make_random_trainer},
       {"ppo", make_ppo_trainer},
       {"mv-mf", make_mvmf_trainer},
+      {"mv-pt", make_mvpt_trainer},
+      {"mv-mb", make_mvmb_trainer},
+      {"pilco", make_pilco_trainer},
+      {"pilco-aug", make_pilco_aug_trainer},
+      {"mlp-mb", make_mlp_mb_trainer},
   });
   return r;
 }
