@@ -206,13 +206,14 @@ int run_model_based(const ExperimentArgs& args) {
     // Unsolved seeds count as the cap, so a method that rarely solves ranks last.
     mean = (mean + static_cast<double>((x.seeds.size() - solved.size()) * x.max_interactions)) /
            static_cast<double>(x.seeds.size());
-    order.push_back({mean, m});
+    if (!solved.empty()) order.push_back({mean, m});  // unsolved methods are not ranked
   }
   std::sort(order.begin(), order.end());
   std::string ranking;
   for (const auto& [v, m] : order) ranking += (ranking.empty() ? "" : " < ") + m;
-  table << "\nMeasured order (fewest interactions first; unsolved seeds counted at the cap of "
-        << x.max_interactions << "): " << ranking << "\n";
+  if (ranking.empty()) ranking = "none (no method solved a seed)";
+  table << "\nMeasured order of the methods that solved a seed (fewest interactions first; their unsolved "
+        << "seeds counted at the cap of " << x.max_interactions << "): " << ranking << "\n";
   const std::string text = table.str();
   std::printf("%s", text.c_str());
   write_file_atomic(top.sub("table.md"), text);
