@@ -8,6 +8,11 @@ std::unique_ptr<Trainer> make_ppo_trainer(ConfigReader& section, const TrainerCo
 std::unique_ptr<Trainer> make_mvmf_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_ddpg_her_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_mvmf_ddpg_her_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_pilco_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_pilco_aug_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mlp_mb_trainer(ConfigReader& section, const TrainerContext& ctx);
 
 namespace {
 
@@ -18,6 +23,11 @@ Registry<TrainerFactory>& registry() {
       {"mv-mf", make_mvmf_trainer},
       {"ddpg-her", make_ddpg_her_trainer},
       {"mv-mf-ddpg-her", make_mvmf_ddpg_her_trainer},
+      {"mv-pt", make_mvpt_trainer},
+      {"mv-mb", make_mvmb_trainer},
+      {"pilco", make_pilco_trainer},
+      {"pilco-aug", make_pilco_aug_trainer},
+      {"mlp-mb", make_mlp_mb_trainer},
   });
   return r;
 }

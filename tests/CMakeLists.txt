@@ -14,13 +14,16 @@ add_executable(mvrl_tests
   test_config.cpp
   test_ddpg_her.cpp
   test_experiment.cpp
+  test_gp.cpp
   test_gradient_step.cpp
   test_models.cpp
   test_multi_view_model.cpp
   test_multi_view_training.cpp
   test_mvm_analysis.cpp
   test_parking.cpp
+  test_mv_pt.cpp
   test_pendulum.cpp
+  test_planning.cpp
   test_plot.cpp
   test_ppo.cpp
   test_rl_math.cpp
