@@ -66,6 +66,29 @@ SequenceBatch EpisodeBuffer::sample(int64_t batch, int64_t length) const {
   return out;
 }
 
+std::pair<torch::Tensor, torch::Tensor> EpisodeBuffer::sample_corresponding(int64_t batch, int64_t a,
+                                                                           int64_t b) const {
+  std::vector<int64_t> ids;
+  std::vector<double> weights;
+  for (size_t i = 0; i < episodes_.size(); ++i) {
+    const auto& e = episodes_[i];
+    if (e.frames[static_cast<size_t>(a)].defined() && e.frames[static_cast<size_t>(b)].defined()) {
+      ids.push_back(static_cast<int64_t>(i));
+      weights.push_back(static_cast<double>(e.length() + 1));
+    }
+  }
+  if (ids.empty()) return {};
+  const torch::Tensor pick = torch::multinomial(torch::tensor(weights, torch::kFloat64), batch, true);
+  std::vector<torch::Tensor> fa, fb;
+  for (int64_t k = 0; k < batch; ++k) {
+    const auto& e = episodes_[static_cast<size_t>(ids[static_cast<size_t>(pick[k].item<int64_t>())])];
+    const int64_t t = torch::randint(e.length() + 1, {1}, torch::kInt64).item<int64_t>();
+    fa.push_back(e.frames[static_cast<size_t>(a)][t]);
+    fb.push_back(e.frames[static_cast<size_t>(b)][t]);
+  }
+  return {torch::stack(fa), torch::stack(fb)};
+}
+
 void EpisodeBuffer::save(CheckpointWriter& ckpt, const std::string& prefix) const {
   // Episodes concatenated per view, with their lengths and which views each holds.
   std::vector<int64_t> lengths;

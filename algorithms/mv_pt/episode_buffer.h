@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <torch/torch.h>
@@ -40,6 +41,9 @@ class EpisodeBuffer {
   // Windows of `length` transitions for every view that has episodes at
   // least that long (uniform over all such windows of that view).
   SequenceBatch sample(int64_t batch, int64_t length) const;
+  // Frames of views a and b observed at the same steps, [B, d_a] and [B, d_b]
+  // (undefined when no episode holds both).
+  std::pair<torch::Tensor, torch::Tensor> sample_corresponding(int64_t batch, int64_t a, int64_t b) const;
   // The view with the most transitions (the policy's view in MV-PT).
   int64_t richest_view() const;
   const std::vector<Episode>& episodes() const { return episodes_; }

@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "algorithms/gradient_step.h"
+
 
 namespace mvrl {
 
@@ -11,6 +13,8 @@ LatentModelOptions read_latent_model_options(ConfigReader& c) {
   o.memory_hidden = c.integer("memory_hidden", o.memory_hidden, Range::closed(1, 4096));
   o.hidden = c.integers("hidden", o.hidden, Range::closed(1, 4096));
   o.decoder_std = c.number("decoder_std", o.decoder_std, Range::positive());
+  o.correspondence_updates = c.integer("correspondence_updates", 0, Range::at_least(0));
+  o.correspondence_lr = c.number("correspondence_lr", o.correspondence_lr, Range::positive());
   auto l = c.object_or_empty("learner");
   o.learner = read_learner_options(l);
   l.finish();
@@ -30,6 +34,11 @@ LatentModel::LatentModel(const LatentModelOptions& options, const std::vector<Sp
                               .latent_dim(options.latent_dim)
                               .memory_hidden(options.memory_hidden));
   learner_ = std::make_unique<MultiViewLearner>(model_, options.learner);
+  for (int64_t v = 1; v < num_views(); ++v)
+    for (const auto& p : model_->view_module(v)->parameters()) correspondence_params_.push_back(p);
+  if (!correspondence_params_.empty())
+    correspondence_ = std::make_unique<torch::optim::Adam>(correspondence_params_,
+                                                           torch::optim::AdamOptions(options.correspondence_lr));
 }
 
 void LatentModel::set_scaling(const EpisodeBuffer& buffer) {
@@ -99,13 +108,27 @@ ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
     }
     return out;
   };
-  for (int64_t i = 0; i < iterations; ++i)
+  for (int64_t i = 0; i < iterations; ++i) {
     for (const auto& [k, v] : learner_->iteration(source)) mean[k] += v / static_cast<double>(iterations);
+    for (int64_t u = 0; u < options_.correspondence_updates && correspondence_; ++u) {
+      torch::Tensor loss = torch::zeros({});
+      for (int64_t v = 1; v < num_views(); ++v) {
+        auto [x0, xv] = buffer.sample_corresponding(options_.learner.batch * options_.learner.length, 0, v);
+        if (!x0.defined()) continue;
+        const torch::Tensor mu = model_->encode(v, scale(v, xv)).mean;
+        loss = loss + (mu - infer(0, x0)).pow(2).sum(-1).mean();
+      }
+      if (!loss.requires_grad()) break;
+      mean["L_c"] += loss.item<double>() / static_cast<double>(iterations * options_.correspondence_updates);
+      gradient_step(*correspondence_, loss, correspondence_params_, GradientClip{});
+    }
+  }
   return mean;
 }
 
 void LatentModel::save(CheckpointWriter& ckpt, const std::string& prefix) const {
   learner_->save(ckpt, prefix + "learner");
+  if (correspondence_) ckpt.add_optimizer(prefix + "correspondence", *correspondence_);
   for (size_t v = 0; v < mean_.size(); ++v) {
     ckpt.add_tensor(prefix + "mean." + std::to_string(v), mean_[v]);
     ckpt.add_tensor(prefix + "std." + std::to_string(v), std_[v]);
@@ -114,6 +137,7 @@ void LatentModel::save(CheckpointWriter& ckpt, const std::string& prefix) const 
 
 void LatentModel::load(CheckpointReader& ckpt, const std::string& prefix) {
   learner_->load(ckpt, prefix + "learner");
+  if (correspondence_) ckpt.load_optimizer(prefix + "correspondence", *correspondence_);
   for (size_t v = 0; v < mean_.size(); ++v) {
     mean_[v] = ckpt.tensor(prefix + "mean." + std::to_string(v));
     std_[v] = ckpt.tensor(prefix + "std." + std::to_string(v));

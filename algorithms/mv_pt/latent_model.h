@@ -36,6 +36,12 @@ struct LatentModelOptions {
   // The learner's "learner" subsection; windows of `length` transitions,
   // so episodes shorter than that train nothing.
   MultiViewLearnerOptions learner;
+  // Not in the paper (0 = off): after each learner iteration, this many
+  // Adam steps (lr `correspondence_lr`) pulling every other view's posterior
+  // mean onto view 0's (detached) on frames observed together (the random
+  // rollouts see every view at once).
+  int64_t correspondence_updates = 0;
+  double correspondence_lr = 1e-3;
 };
 
 // Reads a "model" section (every key optional, with a "learner"
@@ -81,6 +87,8 @@ class LatentModel {
   LatentModelOptions options_;
   MultiViewModel model_{nullptr};
   std::unique_ptr<MultiViewLearner> learner_;
+  std::unique_ptr<torch::optim::Adam> correspondence_;
+  std::vector<torch::Tensor> correspondence_params_;
   std::vector<torch::Tensor> mean_, std_;
 };
 
