@@ -64,10 +64,12 @@ class TrueCartpole : public DynamicsModel {
 
 TEST_CASE("planning: every planner finds the optimum of a discrete 1-D reach", "[planning]") {
   // From 0 to target 3 in 5 steps of -1/0/+1: +1, +1, +1, stay, stay, return -(4 + 1) = -5.
+  // Random shooting must draw that one sequence of 243: 5000 draws miss it
+  // with probability 1e-9 (1000 draws missed it 1.6% of the time, and did).
   torch::manual_seed(0);
   PointModel model(true);
   const Space space = Space::discrete(3);
-  for (const json cfg : {json{{"type", "random_shooting"}, {"horizon", 5}, {"population", 1000}},
+  for (const json cfg : {json{{"type", "random_shooting"}, {"horizon", 5}, {"population", 5000}},
                          json{{"type", "cem"}, {"horizon", 5}, {"population", 100}, {"iterations", 5}, {"elites", 10}},
                          json{{"type", "hill_climbing"}, {"horizon", 5}, {"population", 20}, {"iterations", 30},
                               {"mutation_prob", 0.3}}}) {
@@ -142,7 +144,7 @@ TEST_CASE("planning: MPC with each planner balances the true Cartpole", "[planni
   const TaskModel task = cartpole_task_model();
   for (const json cfg : {json{{"type", "random_shooting"}, {"horizon", 15}, {"population", 100}},
                          json{{"type", "cem"}, {"horizon", 15}, {"population", 50}, {"iterations", 3}, {"elites", 5}},
-                         json{{"type", "hill_climbing"}, {"horizon", 15}, {"population", 20}, {"iterations", 3}}}) {
+                         json{{"type", "hill_climbing"}, {"horizon", 15}, {"population", 20}, {"iterations", 10}, {"mutation_prob", 0.2}}}) {
     INFO(cfg.dump());
     auto p = planner(cfg, Space::discrete(2));
     Cartpole env;

@@ -175,8 +175,13 @@ class Cem : public SequencePlanner {
     init_distribution();
     dist_a_ = torch::cat({a.slice(0, 1), dist_a_.slice(0, H - 1)}, 0);
     if (b.defined()) dist_b_ = torch::cat({b.slice(0, 1), dist_b_.slice(0, H - 1)}, 0);
+    // A few elites drive discrete probabilities to 0 within one plan; carried
+    // over as they are, MPC could never again choose those actions when the
+    // state calls for them (measured: the pole fell at step 40). Keep a floor.
+    if (discrete()) dist_a_ = (1 - kWarmStartPrior) * dist_a_ + kWarmStartPrior / static_cast<double>(space_.n);
   }
 
+  static constexpr double kWarmStartPrior = 0.2;  // weight of the uniform prior in a warm start
   CemConfig cem_;
   torch::Tensor dist_a_, dist_b_;  // probabilities [H, n], or mean and std [H, A]
 };
