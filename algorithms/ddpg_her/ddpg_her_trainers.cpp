@@ -7,32 +7,17 @@
 //                     not touch, enter once.
 #include "algorithms/ddpg_her/ddpg_her_agent.h"
 #include "algorithms/trainer.h"
+#include "algorithms/trainer_support.h"
 
 namespace mvrl {
 
 namespace {
-
-std::unique_ptr<VecEnv> make_vec(const EnvConfig& env, const ViewSchedule& schedule, int64_t num_envs) {
-  return std::make_unique<VecEnv>([&env, schedule] { return make_multi_view_env(env, schedule); },
-                                  static_cast<int>(num_envs), env.threads);
-}
 
 std::shared_ptr<const Env> goal_env(const EnvConfig& env) {
   std::shared_ptr<const Env> e = make_env(env.name, env.options);
   const GoalEnv* g = as_goal_env(*e);
   if (!g) throw ConfigError("env.name: DDPG+HER needs a goal-conditioned env (parking), got \"" + env.name + "\"");
   return e;
-}
-
-json timing_of(const std::vector<std::unique_ptr<DdpgHerAgent>>& agents) {
-  double r = 0, u = 0;
-  int64_t n = 0;
-  for (const auto& a : agents) {
-    r += a->rollout_seconds();
-    u += a->update_seconds();
-    n += a->updates();
-  }
-  return {{"rollout_s", r}, {"update_s", u}, {"updates", n}, {"seconds_per_update", n ? u / static_cast<double>(n) : 0.0}};
 }
 
 class DdpgHerTrainer : public Trainer {
@@ -44,7 +29,7 @@ class DdpgHerTrainer : public Trainer {
     const int64_t G = as_goal_env(*proto)->goal_dim();
     const int nv = static_cast<int>(ctx.env.view_names.size());
     if (concat) {
-      auto vec = make_vec(ctx.env, ctx.env.schedule, cfg.rollouts);
+      auto vec = make_training_vec_env(ctx.env, ctx.env.schedule, cfg.rollouts);
       auto adapter = ObservationAdapter::concat(observation_part_spaces(vec->view_spaces(), G), indicator);
       agents_.push_back(std::make_unique<DdpgHerAgent>(cfg, adapter, proto, std::move(vec), ctx.total_interactions,
                                                        "train/", derive_seed(ctx.seed, 31)));
@@ -52,7 +37,7 @@ class DdpgHerTrainer : public Trainer {
     }
     const int64_t per_agent = std::max<int64_t>(1, ctx.total_interactions / nv);
     for (int v = 0; v < nv; ++v) {
-      auto vec = make_vec(ctx.env, ViewSchedule::fixed(v), cfg.rollouts);
+      auto vec = make_training_vec_env(ctx.env, ViewSchedule::fixed(v), cfg.rollouts);
       auto adapter = ObservationAdapter::single(observation_part_spaces(vec->view_spaces(), G), v);
       agents_.push_back(std::make_unique<DdpgHerAgent>(cfg, adapter, proto, std::move(vec), per_agent,
                                                        "train/" + ctx.env.view_names[static_cast<size_t>(v)] + "/",
@@ -73,7 +58,7 @@ class DdpgHerTrainer : public Trainer {
   ViewSchedule eval_schedule(int view) const override {
     return concat_ && all_views_ ? ViewSchedule::all() : ViewSchedule::fixed(view);
   }
-  json timing() const override { return timing_of(agents_); }
+  json timing() const override { return agents_timing(agents_); }
 
   void save(CheckpointWriter& ckpt) override {
     ckpt.add_counter("interactions", interactions_);

@@ -7,15 +7,11 @@
 //            are zeros and the present mask is appended.
 #include "algorithms/ppo/ppo_agent.h"
 #include "algorithms/trainer.h"
+#include "algorithms/trainer_support.h"
 
 namespace mvrl {
 
 namespace {
-
-std::unique_ptr<VecEnv> make_vec(const EnvConfig& env, const ViewSchedule& schedule, int64_t num_envs) {
-  return std::make_unique<VecEnv>([&env, schedule] { return make_multi_view_env(env, schedule); },
-                                  static_cast<int>(num_envs), env.threads);
-}
 
 json ppo_timing_one(const PpoAgent& a) {
   return {{"rollout_s", a.rollout_seconds()},
@@ -24,24 +20,13 @@ json ppo_timing_one(const PpoAgent& a) {
           {"seconds_per_update", a.updates() ? a.update_seconds() / static_cast<double>(a.updates()) : 0.0}};
 }
 
-json ppo_timing(const std::vector<std::unique_ptr<PpoAgent>>& agents) {
-  double r = 0, u = 0;
-  int64_t n = 0;
-  for (const auto& a : agents) {
-    r += a->rollout_seconds();
-    u += a->update_seconds();
-    n += a->updates();
-  }
-  return {{"rollout_s", r}, {"update_s", u}, {"updates", n}, {"seconds_per_update", n ? u / static_cast<double>(n) : 0.0}};
-}
-
 class PerViewPpoTrainer : public Trainer {
  public:
   PerViewPpoTrainer(const PpoConfig& cfg, const TrainerContext& ctx) {
     const int nv = static_cast<int>(ctx.env.view_names.size());
     const int64_t per_agent = std::max<int64_t>(1, ctx.total_interactions / nv);
     for (int v = 0; v < nv; ++v) {
-      auto vec = make_vec(ctx.env, ViewSchedule::fixed(v), cfg.num_envs);
+      auto vec = make_training_vec_env(ctx.env, ViewSchedule::fixed(v), cfg.num_envs);
       auto adapter = ObservationAdapter::single(vec->view_spaces(), v);
       agents_.push_back(std::make_unique<PpoAgent>(cfg, adapter, std::move(vec), per_agent,
                                                    "train/" + ctx.env.view_names[static_cast<size_t>(v)] + "/",
@@ -59,7 +44,7 @@ class PerViewPpoTrainer : public Trainer {
   }
 
   Policy& policy_for_view(int view) override { return agents_.at(static_cast<size_t>(view))->policy(); }
-  json timing() const override { return ppo_timing(agents_); }
+  json timing() const override { return agents_timing(agents_); }
 
   void save(CheckpointWriter& ckpt) override {
     ckpt.add_counter("interactions", interactions_);
@@ -80,7 +65,7 @@ class MultiViewPpoTrainer : public Trainer {
  public:
   MultiViewPpoTrainer(const PpoConfig& cfg, const TrainerContext& ctx, bool indicator)
       : all_views_(ctx.env.schedule.kind == ViewSchedule::Kind::All) {
-    auto vec = make_vec(ctx.env, ctx.env.schedule, cfg.num_envs);
+    auto vec = make_training_vec_env(ctx.env, ctx.env.schedule, cfg.num_envs);
     auto adapter = ObservationAdapter::concat(vec->view_spaces(), indicator);
     agent_ = std::make_unique<PpoAgent>(cfg, adapter, std::move(vec), ctx.total_interactions, "train/",
                                         derive_seed(ctx.seed, 31));
