@@ -147,6 +147,7 @@ EnvConfig env_config(const Args& a) {
                {"views", json::array({json{{"name", "original"}, {"type", "identity"}},
                                       json{{"name", "noisy"}, {"type", "paper_noisy"}}})}};
   }
+  if (!section.contains("options") || section["options"].is_null()) section["options"] = json::object();
   for (const auto& o : a.options) apply_override(section["options"], o);
   if (!a.init_joints.empty()) section["options"]["init_joints"] = number_list("--init-joints", a.init_joints, 3);
   if (!a.ball.empty()) section["options"]["ball"] = number_list("--ball", a.ball, 2);
