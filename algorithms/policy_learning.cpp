@@ -372,6 +372,19 @@ int run_policy_learning(const ExperimentArgs& args) {
       summary["plots"] = {png};
       std::fprintf(stderr, "plot: %s\n", png.c_str());
     }
+    // Goal tasks (parking, figure 5d) are judged by success rate: its own plot on a 0-1 scale.
+    bool any_success = false;
+    for (const auto& [name, m] : summary["methods"].items()) any_success = any_success || m.contains("final_eval_success_mean");
+    if (any_success) {
+      opt.tag_prefixes = {"eval/success/"};
+      opt.output = top.plots_dir() + "/eval_success.png";
+      opt.title = x.name + ": test success rate per view, mean and min-max over seeds";
+      const std::string success_png = plot_runs(run_dirs, opt);
+      if (!success_png.empty()) {
+        summary["plots"].push_back(success_png);
+        std::fprintf(stderr, "plot: %s\n", success_png.c_str());
+      }
+    }
   }
   write_json_atomic(top.summary_file(), summary);
   std::printf("%s\n", summary.dump(2).c_str());
