@@ -31,6 +31,17 @@ TaskModel cartpole_task_model() {
   return t;
 }
 
+TaskModel cartpole_shaped_task_model() {
+  TaskModel t;
+  t.reward = [](const torch::Tensor& obs, const torch::Tensor&) {
+    const torch::Tensor inside = (~cartpole_outside(obs)).to(torch::kFloat32);
+    const torch::Tensor theta = obs.select(1, 2) / Cartpole::kThetaThreshold, x = obs.select(1, 0) / Cartpole::kXThreshold;
+    return inside * (1.0 - 0.5 * theta * theta - 0.25 * x * x);
+  };
+  t.terminated = cartpole_outside;
+  return t;
+}
+
 TaskModel pendulum_task_model() {
   TaskModel t;
   t.reward = [](const torch::Tensor& obs, const torch::Tensor& action) {
@@ -44,8 +55,10 @@ TaskModel pendulum_task_model() {
   return t;
 }
 
-TaskModel make_task_model(const std::string& env_name) {
-  if (env_name == "cartpole") return cartpole_task_model();
+TaskModel make_task_model(const std::string& env_name, const std::string& reward) {
+  if (reward != "task" && reward != "shaped")
+    throw std::invalid_argument("task model: unknown reward \"" + reward + "\" (expected task or shaped)");
+  if (env_name == "cartpole") return reward == "shaped" ? cartpole_shaped_task_model() : cartpole_task_model();
   if (env_name == "pendulum") return pendulum_task_model();
   throw std::invalid_argument("no task model for env \"" + env_name +
                               "\" (planning needs one; available: cartpole, pendulum)");

@@ -7,6 +7,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -33,8 +34,19 @@ TaskModel cartpole_task_model();
 // Gym scores the state a torque starts from; here the one it leads to (the
 // same cost one step later, which is what a planner can influence).
 TaskModel pendulum_task_model();
-// By env name (registry name: "cartpole", "pendulum"); throws for envs
-// without one, naming those that have one.
-TaskModel make_task_model(const std::string& env_name);
+// Cartpole with a dense reward for planners (not the paper's): inside the
+// thresholds 1 - (theta / 12 deg)^2 / 2 - (x / 2.4)^2 / 4, terminated outside.
+// The task's 0/1 reward gives every sequence the full horizon's score when a
+// model never predicts a fall within the horizon; this ranks them anyway.
+TaskModel cartpole_shaped_task_model();
+// By env name (registry name: "cartpole", "pendulum") and reward: "task"
+// (the env's own reward) or "shaped" (a dense surrogate where the env has
+// one, else its own). Throws for envs without one, naming those that have one.
+TaskModel make_task_model(const std::string& env_name, const std::string& reward = "task");
+// The reward names make_task_model accepts.
+inline const std::vector<std::string>& task_reward_names() {
+  static const std::vector<std::string> names{"task", "shaped"};
+  return names;
+}
 
 }  // namespace mvrl

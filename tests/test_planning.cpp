@@ -138,6 +138,26 @@ TEST_CASE("planning: task models of Cartpole and Pendulum", "[planning]") {
   MVRL_REQUIRE_THROWS_CONTAINING(c.reward(torch::zeros({2, 3}), torch::zeros({2})), "expected observations [P, 4]");
 }
 
+TEST_CASE("planning: the shaped Cartpole reward ranks states inside the thresholds", "[planning]") {
+  const TaskModel c = make_task_model("cartpole", "shaped");
+  // Centred; pole at half the threshold; cart at half its threshold; outside.
+  const float half_theta = static_cast<float>(Cartpole::kThetaThreshold / 2), half_x = static_cast<float>(Cartpole::kXThreshold / 2);
+  const torch::Tensor obs = torch::tensor({0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, half_theta, 0.0f, half_x, 0.0f, 0.0f, 0.0f,
+                                           0.0f, 0.0f, -0.3f, 0.0f})
+                                .reshape({4, 4});
+  const torch::Tensor r = c.reward(obs, torch::zeros({4}, torch::kInt64));
+  REQUIRE(r[0].item<double>() == Approx(1.0));
+  REQUIRE(r[1].item<double>() == Approx(1.0 - 0.5 * 0.25));
+  REQUIRE(r[2].item<double>() == Approx(1.0 - 0.25 * 0.25));
+  REQUIRE(r[3].item<double>() == 0.0);
+  REQUIRE(c.terminated(obs).equal(torch::tensor({false, false, false, true})));
+  // Pendulum has no surrogate: "shaped" is its own reward.
+  const torch::Tensor up = torch::tensor({-1.0f, 0.0f, 2.0f}).reshape({1, 3});
+  REQUIRE(make_task_model("pendulum", "shaped").reward(up, torch::zeros({1, 1})).item<double>() ==
+          Approx(make_task_model("pendulum").reward(up, torch::zeros({1, 1})).item<double>()));
+  MVRL_REQUIRE_THROWS_CONTAINING(make_task_model("cartpole", "dense"), "unknown reward \"dense\"");
+}
+
 TEST_CASE("planning: MPC with each planner balances the true Cartpole", "[planning]") {
   torch::manual_seed(2);
   TrueCartpole model;

@@ -182,6 +182,7 @@ std::unique_ptr<Trainer> make_model_based(ConfigReader& c, const TrainerContext&
     c.fail("views", "expected the first view first (the task's reward reads it)");
   o.rollout_steps = c.integer("rollout_steps", 40, Range::at_least(1));
   o.random_rollouts = c.integer("random_rollouts", 1, Range::at_least(1));
+  const std::string task_reward = c.string("task_reward", "task", task_reward_names());
   auto model_section = c.object_or_empty(kind == ModelKind::Gp ? "gp" : "mlp");
   auto planner_section = c.object_or_empty("planner");
   c.finish();
@@ -198,7 +199,7 @@ std::unique_ptr<Trainer> make_model_based(ConfigReader& c, const TrainerContext&
     model = std::make_unique<MlpDynamics>(state_dim, action_dim, read_mlp_dynamics_options(model_section));
   model_section.finish();
   std::unique_ptr<Planner> planner = make_planner(planner_section, action_space);
-  return std::make_unique<ModelBasedTrainer>(o, std::move(model), std::move(planner), make_task_model(ctx.env.name), ctx);
+  return std::make_unique<ModelBasedTrainer>(o, std::move(model), std::move(planner), make_task_model(ctx.env.name, task_reward), ctx);
 }
 
 }  // namespace

@@ -7,6 +7,8 @@
 // observation, executes the first action and advances the memory; the
 // episode joins the data (D_RL).
 #include <chrono>
+#include <cstdlib>
+#include <iostream>
 
 #include "algorithms/mv_mb/latent_dynamics.h"
 #include "algorithms/mv_pt/random_rollouts.h"
@@ -22,6 +24,13 @@ struct MvMbConfig {
   int64_t task_view = 0;       // the view whose decoder gives the task's observation
   int64_t pretrain_iterations = 50;  // learner iterations on the random rollouts
   int64_t model_iterations = 10;     // learner iterations after each training episode
+  int64_t diagnostic_horizon = 10;   // open-loop prediction error logged after every fit (0: off)
+  // "episode": plan from the memory carried through the episode (the paper's
+  // h_t); "reset": plan every step from a fresh memory, as the learner trains
+  // it (windows of learner.length steps from a zero state), for tasks whose
+  // single observation is the full state.
+  std::string plan_memory = "episode";
+  std::string task_reward = "task";  // what the planner scores: the env's reward or a dense surrogate
   LatentModelOptions model;
   json planner = json::object();
 };
@@ -37,6 +46,7 @@ class MpcPolicy : public Policy {
     const int64_t n = obs.present.size(0);
     ensure(n);
     const torch::Tensor z = model_.infer(obs, c_.task_view);
+    if (c_.plan_memory == "reset") memory_ = model_.model()->memory->initial_state(n);
     const torch::Tensor states = dynamics_.pack(z, memory_);
     std::vector<torch::Tensor> actions;
     double predicted = 0;
@@ -98,7 +108,7 @@ class MvMbTrainer : public Trainer {
       : c_(c), ctx_(ctx), train_env_(ctx.env), probe_(make_multi_view_env(ctx.env)),
         buffer_(view_dims(probe_->view_spaces()), probe_->action_space().is_discrete(), probe_->action_space().dim()),
         model_(c.model, probe_->view_spaces(), probe_->action_space()),
-        task_(make_task_model(ctx.env.name)) {
+        task_(make_task_model(ctx.env.name, c.task_reward)) {
     if (c.episode_steps > 0) train_env_.options["max_episode_steps"] = c.episode_steps;
     vec_ = std::make_unique<VecEnv>([this] { return make_multi_view_env(train_env_); }, 1, 1);
     recorder_ = std::make_unique<EpisodeRecorder>(1, vec_->num_views());
@@ -195,6 +205,17 @@ class MvMbTrainer : public Trainer {
  private:
   void log_model(ScalarWriter& log, const ModelStats& stats) {
     for (const auto& [k, v] : stats) log.write(interactions_, "model/" + k, v);
+    const int64_t H = c_.diagnostic_horizon;
+    if (H <= 0) return;
+    const LatentModel::OpenLoopError e = model_.open_loop_error(buffer_, c_.task_view, H, 256);
+    if (!e.model.defined()) return;
+    const std::string h = std::to_string(H);
+    log.write(interactions_, "model/reconstruction_rmse", e.reconstruction.mean().item<double>());
+    log.write(interactions_, "model/open_loop_rmse_1", e.model[0].mean().item<double>());
+    log.write(interactions_, "model/open_loop_rmse_" + h, e.model[H - 1].mean().item<double>());
+    log.write(interactions_, "model/hold_rmse_" + h, e.hold[H - 1].mean().item<double>());
+    if (std::getenv("MVRL_DEBUG_MODEL"))
+      std::cerr << "recon " << e.reconstruction << "\nstep1 " << e.model[0] << "\nstepH " << e.model[H - 1] << "\nhold " << e.hold[H - 1] << "\n";
   }
 
   MvMbConfig c_;
@@ -224,6 +245,9 @@ std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerC
   c.task_view = section.integer("task_view", c.task_view, Range::closed(0, static_cast<double>(views - 1)));
   c.pretrain_iterations = section.integer("pretrain_iterations", c.pretrain_iterations, Range::at_least(0));
   c.model_iterations = section.integer("model_iterations", c.model_iterations, Range::at_least(0));
+  c.diagnostic_horizon = section.integer("diagnostic_horizon", c.diagnostic_horizon, Range::closed(0, 1000));
+  c.plan_memory = section.string("plan_memory", c.plan_memory, {"episode", "reset"});
+  c.task_reward = section.string("task_reward", c.task_reward, task_reward_names());
   auto model = section.object_or_empty("model");
   c.model = read_latent_model_options(model);
   model.finish();
@@ -232,7 +256,7 @@ std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerC
   make_planner(planner, make_multi_view_env(ctx.env)->action_space());
   c.planner = planner.resolved();
   section.finish();
-  make_task_model(ctx.env.name);  // an env without a task model cannot be planned in
+  make_task_model(ctx.env.name, c.task_reward);  // an env without a task model cannot be planned in
   return std::make_unique<MvMbTrainer>(c, ctx);
 }
 

@@ -126,6 +126,31 @@ ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
   return mean;
 }
 
+LatentModel::OpenLoopError LatentModel::open_loop_error(const EpisodeBuffer& buffer, int64_t view, int64_t horizon,
+                                                        int64_t batch) {
+  torch::NoGradGuard no_grad;
+  const SequenceBatch b = buffer.sample(batch, horizon);
+  const torch::Tensor& frames = b.frames[static_cast<size_t>(view)];
+  if (!frames.defined()) return {};
+  const torch::Tensor& actions = b.actions[static_cast<size_t>(view)];
+  auto rmse = [](const torch::Tensor& a, const torch::Tensor& b) { return (a - b).pow(2).mean(0).sqrt(); };
+  const torch::Tensor first = frames.select(1, 0);
+  torch::Tensor z = infer(view, first);
+  OpenLoopError e;
+  e.reconstruction = rmse(unscale(view, model_->reconstruct(view, z)), first);
+  MemoryState m = model_->memory->initial_state(frames.size(0));
+  std::vector<torch::Tensor> model_rows, hold_rows;
+  for (int64_t t = 0; t < horizon; ++t) {
+    z = model_->memory->step(z, actions.select(1, t), m).mean;
+    const torch::Tensor truth = frames.select(1, t + 1);
+    model_rows.push_back(rmse(unscale(view, model_->reconstruct(view, z)), truth));
+    hold_rows.push_back(rmse(first, truth));
+  }
+  e.model = torch::stack(model_rows);
+  e.hold = torch::stack(hold_rows);
+  return e;
+}
+
 void LatentModel::save(CheckpointWriter& ckpt, const std::string& prefix) const {
   learner_->save(ckpt, prefix + "learner");
   if (correspondence_) ckpt.add_optimizer(prefix + "correspondence", *correspondence_);

@@ -77,6 +77,17 @@ class LatentModel {
   // `iterations` learner iterations on windows from `buffer` (every view
   // needs an episode of at least `length` transitions); their mean stats.
   ModelStats fit(const EpisodeBuffer& buffer, int64_t iterations);
+  // Open-loop prediction error in `view`'s raw units, the test of a model a
+  // planner relies on: s_0 inferred from the first frame of `batch` windows
+  // of `horizon` recorded transitions, then the memory rolled on the recorded
+  // actions feeding back its own mean predictions, decoded and compared with
+  // the recorded frames. Undefined tensors when no episode is long enough.
+  struct OpenLoopError {
+    torch::Tensor reconstruction;  // [d]: RMSE of decode(infer(frame 0)) per observation entry
+    torch::Tensor model;           // [horizon, d]: RMSE of the open-loop prediction per step and entry
+    torch::Tensor hold;            // [horizon, d]: RMSE of predicting frame 0 forever (the trivial model)
+  };
+  OpenLoopError open_loop_error(const EpisodeBuffer& buffer, int64_t view, int64_t horizon, int64_t batch);
   // Gradient updates so far (prediction and reconstruction minibatches).
   int64_t updates() const { return learner_->prediction_updates() + learner_->reconstruction_updates(); }
 
