@@ -116,7 +116,8 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   run_config.erase("methods");
   run_config["seed"] = seed;
   run_config["method"] = method;
-  if (!run_config.contains("label") || run_config["label"] == "") run_config["label"] = method;
+  // The plot legend: the experiment's label names a one-method experiment; with several methods it names none of them.
+  if (!run_config.contains("label") || run_config["label"] == "" || x.methods.size() > 1) run_config["label"] = method;
 
   RunDir run(dir);
   torch::manual_seed(static_cast<uint64_t>(seed));

@@ -65,10 +65,18 @@ std::vector<std::string> expand_run_dirs(const std::vector<std::string>& paths) 
       continue;
     }
     if (!fs::is_directory(p)) throw std::runtime_error(p + ": not a run directory");
+    // A method directory (seed_N below it) or an experiment's (METHOD/seed_N below it).
     std::vector<std::string> sub;
-    for (const auto& e : fs::directory_iterator(p))
-      if (e.is_directory() && is_run(e.path())) sub.push_back(e.path().string());
-    if (sub.empty()) throw std::runtime_error(p + ": no scalars.csv in it or in its subdirectories");
+    for (const auto& e : fs::directory_iterator(p)) {
+      if (!e.is_directory()) continue;
+      if (is_run(e.path())) {
+        sub.push_back(e.path().string());
+        continue;
+      }
+      for (const auto& f : fs::directory_iterator(e.path()))
+        if (f.is_directory() && is_run(f.path())) sub.push_back(f.path().string());
+    }
+    if (sub.empty()) throw std::runtime_error(p + ": no scalars.csv in it or in the two levels below it");
     std::sort(sub.begin(), sub.end());
     runs.insert(runs.end(), sub.begin(), sub.end());
   }

@@ -103,6 +103,9 @@ TEST_CASE("mv-pt: a latent policy trained in one view acts in both on a tiny two
   auto t = mvpt(env, {{"random_rollouts", 20},
                       {"pretrain_iterations", 50},
                       {"model_iterations", 0},
+                      // Mean latents: agreement of a 2,000-step policy measures the encoders, not
+                      // the noise a policy trained on sampled latents tolerates.
+                      {"policy_latent", "mean"},
                       {"ppo", {{"horizon", 256}}}});
   const std::string dir = mvrl_test::temp_dir("mvpt_two_view");
   ScalarWriter log(dir + "/scalars.csv");

@@ -65,9 +65,10 @@ torch::Tensor LatentModel::unscale(int64_t view, const torch::Tensor& x) const {
   return x * (std_[v] * options_.decoder_std) + mean_[v];
 }
 
-torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs) const {
+torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs, bool sample) const {
   torch::NoGradGuard no_grad;
-  return model_->encode(view, scale(view, obs.reshape({obs.size(0), -1}))).mean;
+  const DiagGaussian q = model_->encode(view, scale(view, obs.reshape({obs.size(0), -1})));
+  return sample ? q.sample() : q.mean;
 }
 
 torch::Tensor LatentModel::inferring_view(const VecObs& obs, int64_t preferred) const {
@@ -80,7 +81,7 @@ torch::Tensor LatentModel::inferring_view(const VecObs& obs, int64_t preferred) 
   return torch::where(obs.active >= 0, obs.active, all_mode);
 }
 
-torch::Tensor LatentModel::infer(const VecObs& obs, int64_t preferred) const {
+torch::Tensor LatentModel::infer(const VecObs& obs, int64_t preferred, bool sample) const {
   const torch::Tensor which = inferring_view(obs, preferred);
   const int64_t n = which.size(0);
   torch::Tensor out = torch::zeros({n, latent_dim()});
@@ -88,7 +89,7 @@ torch::Tensor LatentModel::infer(const VecObs& obs, int64_t preferred) const {
     const torch::Tensor rows = (which == v).nonzero().reshape({-1});
     if (rows.numel() == 0) continue;
     const torch::Tensor x = obs.views[static_cast<size_t>(v)].reshape({n, -1}).index_select(0, rows);
-    out.index_copy_(0, rows, infer(v, x));
+    out.index_copy_(0, rows, infer(v, x, sample));
   }
   return out;
 }

@@ -66,11 +66,12 @@ class LatentModel {
   torch::Tensor unscale(int64_t view, const torch::Tensor& x) const;    // model space -> raw
 
   // Posterior mean of s from one view's raw observations [N, d] (no gradients).
-  torch::Tensor infer(int64_t view, const torch::Tensor& obs) const;
+  // With `sample`, a draw from q(s | o) instead of its mean.
+  torch::Tensor infer(int64_t view, const torch::Tensor& obs, bool sample = false) const;
   // Row by row from a VecObs: the scheduled view where one is scheduled
   // (obs.active >= 0); in "all" mode the `preferred` view if present, else
   // the first present view (a failed sensor is replaced by another view).
-  torch::Tensor infer(const VecObs& obs, int64_t preferred) const;
+  torch::Tensor infer(const VecObs& obs, int64_t preferred, bool sample = false) const;
   // The view row i of `obs` is inferred from (the rule above), int64 [N].
   torch::Tensor inferring_view(const VecObs& obs, int64_t preferred) const;
 

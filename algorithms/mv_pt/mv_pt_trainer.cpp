@@ -26,6 +26,10 @@ struct MvPtConfig {
   int64_t policy_view = 0;
   int64_t pretrain_iterations = 100;  // learner iterations on the random rollouts
   int64_t model_iterations = 2;       // learner iterations after each PPO iteration
+  // What PPO trains on: the posterior mean of s_t, or a draw from q(s_t | o_t)
+  // (the policy then sees the encoder's uncertainty, which covers part of the
+  // gap between two views' encoders). Test episodes always use the mean.
+  std::string policy_latent = "sample";
   LatentModelOptions model;
   PpoConfig ppo;
 };
@@ -48,7 +52,8 @@ class MvPtTrainer : public Trainer {
         static_cast<int>(c.ppo.num_envs), ctx.env.threads);
     recorder_ = std::make_unique<EpisodeRecorder>(vec->num_envs(), vec->num_views());
     auto adapter = ObservationAdapter::function(
-        [this](const VecObs& obs) { return model_.infer(obs, c_.policy_view); }, model_.latent_dim());
+        [this](const VecObs& obs) { return model_.infer(obs, c_.policy_view, training_ && c_.policy_latent == "sample"); },
+        model_.latent_dim());
     agent_ = std::make_unique<PpoAgent>(c.ppo, adapter, std::move(vec), ctx.total_interactions, "train/",
                                         derive_seed(ctx.seed, 31));
     agent_->set_step_observer([this](const VecObs& obs, const torch::Tensor& a, const VecStep& s) {
@@ -75,7 +80,9 @@ class MvPtTrainer : public Trainer {
       started_ = true;
     }
     while (interactions_ < target) {
+      training_ = true;
       interactions_ += agent_->iterate(log, interactions_);
+      training_ = false;
       const auto t0 = clock::now();
       log_model(log, model_.fit(buffer_, c_.model_iterations));
       model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
@@ -135,6 +142,7 @@ class MvPtTrainer : public Trainer {
   std::unique_ptr<EpisodeRecorder> recorder_;
   std::unique_ptr<PpoAgent> agent_;
   bool started_ = false;
+  bool training_ = false;  // inside a PPO iteration (collection and update), not a test episode
   int64_t interactions_ = 0, random_steps_ = 0;
   double random_seconds_ = 0, model_seconds_ = 0;
 };
@@ -149,6 +157,7 @@ std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerC
   c.policy_view = section.integer("policy_view", c.policy_view, Range::closed(0, static_cast<double>(views - 1)));
   c.pretrain_iterations = section.integer("pretrain_iterations", c.pretrain_iterations, Range::at_least(0));
   c.model_iterations = section.integer("model_iterations", c.model_iterations, Range::at_least(0));
+  c.policy_latent = section.string("policy_latent", c.policy_latent, {"mean", "sample"});
   auto model = section.object_or_empty("model");
   c.model = read_latent_model_options(model);
   model.finish();
