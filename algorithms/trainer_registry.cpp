@@ -9,6 +9,7 @@ std::unique_ptr<Trainer> make_mvmf_trainer(ConfigReader& section, const TrainerC
 std::unique_ptr<Trainer> make_ddpg_her_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_mvmf_ddpg_her_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerContext& ctx);
+std::unique_ptr<Trainer> make_mvpt_ddpg_her_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_pilco_trainer(ConfigReader& section, const TrainerContext& ctx);
 std::unique_ptr<Trainer> make_pilco_aug_trainer(ConfigReader& section, const TrainerContext& ctx);
@@ -24,6 +25,7 @@ Registry<TrainerFactory>& registry() {
       {"ddpg-her", make_ddpg_her_trainer},
       {"mv-mf-ddpg-her", make_mvmf_ddpg_her_trainer},
       {"mv-pt", make_mvpt_trainer},
+      {"mv-pt-ddpg-her", make_mvpt_ddpg_her_trainer},
       {"mv-mb", make_mvmb_trainer},
       {"pilco", make_pilco_trainer},
       {"pilco-aug", make_pilco_aug_trainer},

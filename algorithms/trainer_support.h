@@ -18,10 +18,10 @@ inline std::unique_ptr<VecEnv> make_training_vec_env(const EnvConfig& env, const
                                   static_cast<int>(num_envs), env.threads);
 }
 
-// Rollout and update seconds summed over agents (anything with
-// rollout_seconds(), update_seconds() and updates()).
-template <class Agent>
-json agents_timing(const std::vector<std::unique_ptr<Agent>>& agents) {
+// Rollout and update seconds summed over agents (a container of pointers to
+// anything with rollout_seconds(), update_seconds() and updates()).
+template <class Agents>
+json agents_timing(const Agents& agents) {
   double r = 0, u = 0;
   int64_t n = 0;
   for (const auto& a : agents) {

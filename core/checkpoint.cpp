@@ -134,6 +134,11 @@ bool CheckpointReader::has(const std::string& key) {
   return false;
 }
 
+bool CheckpointReader::has_tensor(const std::string& name) {
+  torch::Tensor t;
+  return archive_.try_read("tensor." + name, t, /*is_buffer=*/true);
+}
+
 void CheckpointReader::load_module(const std::string& name, torch::nn::Module& module) {
   const std::string saved = value("arch." + name, "module").toStringRef();
   const std::string mine = architecture_signature(module);

@@ -55,7 +55,9 @@ class CheckpointReader {
   std::string string(const std::string& name);
   json json_value(const std::string& name);
   void restore_torch_rng();
-  bool has(const std::string& key);
+  bool has(const std::string& key);  // a raw archive key ("json.NAME", "counter.NAME", ...)
+  // Whether a tensor of that name (as given to add_tensor) was saved.
+  bool has_tensor(const std::string& name);
 
  private:
   c10::IValue value(const std::string& key, const std::string& what);

@@ -119,7 +119,7 @@ void EpisodeBuffer::load(CheckpointReader& ckpt, const std::string& prefix) {
   std::vector<torch::Tensor> frames(dims_.size());
   std::vector<int64_t> at(dims_.size(), 0);
   for (int64_t v = 0; v < V; ++v)
-    if (ckpt.has(prefix + "frames." + std::to_string(v))) frames[static_cast<size_t>(v)] = ckpt.tensor(prefix + "frames." + std::to_string(v));
+    if (ckpt.has_tensor(prefix + "frames." + std::to_string(v))) frames[static_cast<size_t>(v)] = ckpt.tensor(prefix + "frames." + std::to_string(v));
   int64_t a0 = 0;
   for (int64_t i = 0; i < n; ++i) {
     const int64_t T = lengths[i].item<int64_t>();

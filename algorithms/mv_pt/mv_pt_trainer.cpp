@@ -12,6 +12,7 @@
 #include <chrono>
 
 #include "algorithms/mv_pt/latent_model.h"
+#include "algorithms/mv_pt/mv_pt_settings.h"
 #include "algorithms/mv_pt/random_rollouts.h"
 #include "algorithms/ppo/ppo_agent.h"
 #include "algorithms/trainer.h"
@@ -20,17 +21,7 @@ namespace mvrl {
 
 namespace {
 
-struct MvPtConfig {
-  int64_t random_rollouts = 20;  // episodes with the policy view
-  int64_t target_rollouts = -1;  // episodes with the other views (-1: random_rollouts)
-  int64_t policy_view = 0;
-  int64_t pretrain_iterations = 100;  // learner iterations on the random rollouts
-  int64_t model_iterations = 2;       // learner iterations after each PPO iteration
-  // What PPO trains on: the posterior mean of s_t, or a draw from q(s_t | o_t)
-  // (the policy then sees the encoder's uncertainty, which covers part of the
-  // gap between two views' encoders). Test episodes always use the mean.
-  std::string policy_latent = "sample";
-  LatentModelOptions model;
+struct MvPtConfig : MvPtSettings {
   PpoConfig ppo;
 };
 
@@ -52,7 +43,7 @@ class MvPtTrainer : public Trainer {
         static_cast<int>(c.ppo.num_envs), ctx.env.threads);
     recorder_ = std::make_unique<EpisodeRecorder>(vec->num_envs(), vec->num_views());
     auto adapter = ObservationAdapter::function(
-        [this](const VecObs& obs) { return model_.infer(obs, c_.policy_view, training_ && c_.policy_latent == "sample"); },
+        [this](const VecObs& obs) { return model_.infer(obs, c_.policy_view, training_ && c_.sample_latent()); },
         model_.latent_dim());
     agent_ = std::make_unique<PpoAgent>(c.ppo, adapter, std::move(vec), ctx.total_interactions, "train/",
                                         derive_seed(ctx.seed, 31));
@@ -67,8 +58,7 @@ class MvPtTrainer : public Trainer {
     using clock = std::chrono::steady_clock;
     if (!started_) {
       const auto t0 = clock::now();
-      const int64_t others = c_.target_rollouts < 0 ? c_.random_rollouts : c_.target_rollouts;
-      random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, others, c_.policy_view,
+      random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
                                              derive_seed(ctx_.seed, 41), buffer_);
       interactions_ += random_steps_;
       const auto t1 = clock::now();
@@ -149,9 +139,9 @@ class MvPtTrainer : public Trainer {
 
 }  // namespace
 
-std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerContext& ctx) {
-  MvPtConfig c;
-  const int64_t views = static_cast<int64_t>(ctx.env.view_names.size());
+MvPtSettings read_mv_pt_settings(ConfigReader& section, const EnvConfig& env) {
+  MvPtSettings c;
+  const int64_t views = static_cast<int64_t>(env.view_names.size());
   c.random_rollouts = section.integer("random_rollouts", c.random_rollouts, Range::closed(1, 1 << 20));
   c.target_rollouts = section.integer("target_rollouts", c.target_rollouts, Range::closed(-1, 1 << 20));
   c.policy_view = section.integer("policy_view", c.policy_view, Range::closed(0, static_cast<double>(views - 1)));
@@ -161,13 +151,19 @@ std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerC
   auto model = section.object_or_empty("model");
   c.model = read_latent_model_options(model);
   model.finish();
+  if (env.schedule.dropout > 0 || env.schedule.kind != ViewSchedule::Kind::All)
+    section.fail("policy_view", "mv-pt trains its policy in one view; give the env the schedule \"all\" without "
+                                "dropout (test schedules come from the evaluation)");
+  return c;
+}
+
+std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerContext& ctx) {
+  MvPtConfig c;
+  static_cast<MvPtSettings&>(c) = read_mv_pt_settings(section, ctx.env);
   auto ppo = section.object_or_empty("ppo");
   c.ppo = read_ppo_config(ppo);
   ppo.finish();
   section.finish();
-  if (ctx.env.schedule.dropout > 0 || ctx.env.schedule.kind != ViewSchedule::Kind::All)
-    section.fail("policy_view", "mv-pt trains its policy in one view; give the env the schedule \"all\" without "
-                                "dropout (test schedules come from the evaluation)");
   return std::make_unique<MvPtTrainer>(c, ctx);
 }
 
