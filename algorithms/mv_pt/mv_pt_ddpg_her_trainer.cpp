@@ -26,11 +26,8 @@ struct MvPtDdpgConfig : MvPtSettings {
 };
 
 // The random rollouts with each view's frames cut to its observation part.
-EpisodeBuffer observation_parts(const EpisodeBuffer& full, const std::vector<Space>& parts) {
-  std::vector<int64_t> dims;
-  for (const auto& s : parts) dims.push_back(s.flat_size());
-  const bool discrete = false;  // DDPG+HER acts in a box
-  EpisodeBuffer out(dims, discrete, full.episodes().empty() ? 0 : full.episodes().front().actions.size(-1));
+EpisodeBuffer observation_parts(const EpisodeBuffer& full, const std::vector<int64_t>& dims, int64_t action_dim) {
+  EpisodeBuffer out(dims, /*discrete=*/false, action_dim);  // DDPG+HER acts in a box
   for (const Episode& e : full.episodes()) {
     Episode cut{{}, e.actions};
     for (size_t v = 0; v < dims.size(); ++v)
@@ -49,6 +46,8 @@ class MvPtDdpgHerTrainer : public Trainer {
                               ctx.env.name + "\"");
     auto vec = make_training_vec_env(ctx_.env, ViewSchedule::fixed(static_cast<int>(c.policy_view)), c.ddpg.rollouts);
     parts_ = observation_part_spaces(vec->view_spaces(), g->goal_dim());
+    for (const auto& s : parts_) part_dims_.push_back(s.flat_size());
+    action_dim_ = vec->action_space().flat_size();
     model_ = std::make_unique<LatentModel>(c.model, parts_, vec->action_space());
     auto adapter = ObservationAdapter::function(
         [this](const VecObs& obs) { return model_->infer(obs, c_.policy_view, training_ && c_.sample_latent()); },
@@ -66,11 +65,11 @@ class MvPtDdpgHerTrainer : public Trainer {
       std::vector<int64_t> full_dims;
       auto probe = make_multi_view_env(ctx_.env, ViewSchedule::all());
       for (const auto& s : probe->view_spaces()) full_dims.push_back(s.flat_size());
-      EpisodeBuffer full(full_dims, false, probe->action_space().flat_size());
+      EpisodeBuffer full(full_dims, false, action_dim_);
       random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
                                              derive_seed(ctx_.seed, 41), full);
       interactions_ += random_steps_;
-      data_ = std::make_unique<EpisodeBuffer>(observation_parts(full, parts_));
+      data_ = std::make_unique<EpisodeBuffer>(observation_parts(full, part_dims_, action_dim_));
       const auto t1 = clock::now();
       model_->set_scaling(*data_);
       log_model(log, model_->fit(*data_, c_.pretrain_iterations));
@@ -118,15 +117,12 @@ class MvPtDdpgHerTrainer : public Trainer {
     agent_->load(ckpt, "agent.");
     model_->load(ckpt, "mvm.");
     if (started_) {
-      std::vector<int64_t> dims;
-      for (const auto& s : parts_) dims.push_back(s.flat_size());
-      data_ = std::make_unique<EpisodeBuffer>(dims, false, agent_action_dim());
+      data_ = std::make_unique<EpisodeBuffer>(part_dims_, false, action_dim_);
       data_->load(ckpt, "data.");
     }
   }
 
  private:
-  int64_t agent_action_dim() const { return make_multi_view_env(ctx_.env)->action_space().flat_size(); }
   void log_model(ScalarWriter& log, const ModelStats& stats) {
     for (const auto& [k, v] : stats) log.write(interactions_, "model/" + k, v);
   }
@@ -134,7 +130,9 @@ class MvPtDdpgHerTrainer : public Trainer {
   MvPtDdpgConfig c_;
   TrainerContext ctx_;
   std::shared_ptr<const Env> proto_;
-  std::vector<Space> parts_;
+  std::vector<Space> parts_;         // the views' observation parts (what the model learns)
+  std::vector<int64_t> part_dims_;
+  int64_t action_dim_ = 0;
   std::unique_ptr<LatentModel> model_;
   std::unique_ptr<EpisodeBuffer> data_;
   std::unique_ptr<DdpgHerAgent> agent_;
