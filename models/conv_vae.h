@@ -41,4 +41,10 @@ class ConvVAEImpl : public torch::nn::Cloneable<ConvVAEImpl>, public ViewModel {
 };
 TORCH_MODULE(ConvVAE);
 
+// torch::conv_transpose2d(x, weight, bias, /*stride=*/2) for square kernels,
+// computed as an ordinary convolution plus a pixel shuffle (CPU fast path;
+// see conv_vae.cpp). Returns a channels-last tensor.
+torch::Tensor conv_transpose2d_stride2(const torch::Tensor& x, const torch::Tensor& weight,
+                                       const torch::Tensor& bias);
+
 }  // namespace mvrl

@@ -33,6 +33,27 @@ TEST_CASE("multi-view model: ConvVAE shapes and shape errors", "[multi_view_mode
   REQUIRE(same_shape(small->decode(small->encode(torch::rand({2, 3, 64, 64})).mean), {2, 3, 64, 64}));
 }
 
+TEST_CASE("multi-view model: the CPU transposed-convolution path equals LibTorch's, values and gradients",
+          "[multi_view_model]") {
+  torch::manual_seed(1);
+  struct Layer { int64_t in, out, kernel, size; };
+  // The decoder's four layers (1 -> 5 -> 13 -> 30 -> 64), plus an odd kernel on a non-square input.
+  for (const Layer l : {Layer{64, 16, 5, 1}, Layer{16, 8, 5, 5}, Layer{8, 4, 6, 13}, Layer{4, 1, 6, 30}, Layer{3, 2, 3, 4}}) {
+    CAPTURE(l.in, l.out, l.kernel, l.size);
+    const auto x = torch::randn({3, l.in, l.size, l.size + (l.kernel == 3 ? 1 : 0)}, torch::requires_grad());
+    const auto weight = torch::randn({l.in, l.out, l.kernel, l.kernel}, torch::requires_grad());
+    const auto bias = torch::randn({l.out}, torch::requires_grad());
+    const auto expected = torch::conv_transpose2d(x, weight, bias, 2);
+    const auto upstream = torch::randn_like(expected);
+    const auto expected_grads = torch::autograd::grad({expected}, {x, weight, bias}, {upstream});
+    const auto got = conv_transpose2d_stride2(x, weight, bias);
+    REQUIRE(got.sizes() == expected.sizes());
+    REQUIRE(torch::allclose(got, expected, 1e-4, 1e-4));
+    const auto grads = torch::autograd::grad({got}, {x, weight, bias}, {upstream});
+    for (size_t i = 0; i < grads.size(); ++i) REQUIRE(torch::allclose(grads[i], expected_grads[i], 1e-3, 1e-3));
+  }
+}
+
 TEST_CASE("multi-view model: MlpVAE shapes and shape errors", "[multi_view_model]") {
   MlpVAE vae(MlpVAEOptions(5).latent_dim(3).hidden({16, 8}));
   const auto q = vae->encode(torch::randn({4, 5}));
