@@ -50,10 +50,17 @@ void Progress::print(int64_t done, const std::string& extra, bool final) {
   const double rate = elapsed > 0 ? done / elapsed : 0.0;
   const double pct = total_ > 0 ? 100.0 * done / total_ : 0.0;
   const double eta = rate > 0 ? (total_ - done) / rate : -1.0;
+  // Slow units (Pong model iterations take seconds each) read better as
+  // seconds per unit than as "0 units/s".
+  char speed[64];
+  if (rate > 0 && rate < 1)
+    std::snprintf(speed, sizeof speed, "%.1f s/%s", 1.0 / rate, unit_.c_str());
+  else
+    std::snprintf(speed, sizeof speed, rate < 10 ? "%.1f %s/s" : "%.0f %s/s", rate, unit_.c_str());
   char line[512];
-  std::snprintf(line, sizeof line, "%s %5.1f%% %lld/%lld %s | %.0f %s/s | %s %s%s%s",
+  std::snprintf(line, sizeof line, "%s %5.1f%% %lld/%lld %s | %s | %s %s%s%s",
                 label_.c_str(), pct, static_cast<long long>(done), static_cast<long long>(total_),
-                unit_.c_str(), rate, unit_.c_str(), final ? "took" : "ETA",
+                unit_.c_str(), speed, final ? "took" : "ETA",
                 format_duration(final ? elapsed : eta).c_str(), extra.empty() ? "" : "| ",
                 extra.c_str());
   if (tty_)
