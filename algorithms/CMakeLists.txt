@@ -28,6 +28,7 @@ add_library(mvrl_algorithms STATIC
   ppo/obs_adapter.cpp
   ppo/ppo_agent.cpp
   ppo/ppo_config.cpp
+  ppo/ppo_fused.cpp
   ppo/ppo_trainers.cpp
   rl_math.cpp
   random_trainer.cpp
@@ -35,4 +36,6 @@ add_library(mvrl_algorithms STATIC
 )
 add_library(mvrl::algorithms ALIAS mvrl_algorithms)
 target_link_libraries(mvrl_algorithms PUBLIC mvrl::models mvrl::envs mvrl::core)
+# Eigen's vectorised tanh in PPO's hand-written path (ppo/ppo_fused.cpp).
+target_link_libraries(mvrl_algorithms PRIVATE Eigen3::Eigen)
 mvrl_reuse_torch_pch(mvrl_algorithms)

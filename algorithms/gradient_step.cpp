@@ -6,18 +6,26 @@
 namespace mvrl {
 
 namespace {
-void check_finite(const torch::Tensor& loss) {
-  const double value = loss.item<double>();
+void check_finite(double value) {
   if (!std::isfinite(value))
     throw std::runtime_error("non-finite loss (" + std::to_string(value) +
                              "): stopping; the last good checkpoint is kept");
 }
+void check_finite(const torch::Tensor& loss) { check_finite(loss.item<double>()); }
 }  // namespace
 
 double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip) {
   check_finite(loss);
   optimizer.zero_grad();
   loss.backward();
+  if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
+  const double norm = optimizer.clip_grad_norm(clip.max_norm);
+  optimizer.step();
+  return norm;
+}
+
+double gradient_step(FlatAdam& optimizer, double loss, GradientClip clip) {
+  check_finite(loss);
   if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
   const double norm = optimizer.clip_grad_norm(clip.max_norm);
   optimizer.step();

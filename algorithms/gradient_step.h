@@ -22,6 +22,9 @@ double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& lo
                      const std::vector<torch::Tensor>& parameters, GradientClip clip);
 // The same with the flat-buffer Adam (the fast path for small networks).
 double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip);
+// The same when the caller has already written d loss / d parameters into
+// the optimiser's gradient buffer (PPO's hand-written path, ppo_fused.h).
+double gradient_step(FlatAdam& optimizer, double loss, GradientClip clip);
 
 }  // namespace mvrl
 

@@ -26,6 +26,7 @@ add_executable(mvrl_tests
   test_planning.cpp
   test_plot.cpp
   test_ppo.cpp
+  test_ppo_fused.cpp
   test_rl_math.cpp
   test_pong_dataset.cpp
   test_pong_game.cpp

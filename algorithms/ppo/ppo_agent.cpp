@@ -31,6 +31,7 @@ PpoAgent::PpoAgent(const PpoConfig& c, ObservationAdapter adapter, std::unique_p
   model_->to(runtime_device());
   normalizer_->to(runtime_device());
   optimizer_ = std::make_unique<FlatAdam>(model_->parameters(), FlatAdamOptions{c.lr, 0.9, 0.999, c.adam_eps});
+  if (c.fused_update && FusedPpo::supports(*model_, c)) fused_ = std::make_unique<FusedPpo>(*model_, c);
   total_updates_ = std::max<int64_t>(1, total_interactions / interactions_per_iteration());
   obs_ = env_->reset(seed);
   starts_ = torch::ones({env_->num_envs()}, torch::kBool);
@@ -63,44 +64,68 @@ int64_t PpoAgent::iterate(ScalarWriter& log, int64_t step_base) {
 }
 
 PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
-  torch::NoGradGuard no_grad;
+  c10::InferenceMode inference;  // cheaper dispatch than NoGradGuard; rollout tensors are only read later
   const int64_t T = config_.horizon, N = env_->num_envs();
   const auto dev = runtime_device();
-  std::vector<torch::Tensor> obs, actions, logps, values, rewards, terms, ends, trunc_values, starts;
+  std::vector<torch::Tensor> obs, actions, logps, values;
   std::vector<std::vector<torch::Tensor>> states(4);
+  // The env's outputs (CPU) are written straight into [T, N] buffers and
+  // moved to the device once: per-step tensor ops cost more than the
+  // Cartpole step itself.
+  const auto f32 = torch::TensorOptions().dtype(torch::kFloat32);
+  torch::Tensor rewards = torch::empty({T, N}, f32), terms = torch::empty({T, N}, f32),
+                ends = torch::empty({T, N}, f32), starts = torch::empty({T, N}, torch::kBool),
+                trunc_values = torch::zeros({T, N}, f32);
+  if (fused_) fused_->prepare_act();
   for (int64_t t = 0; t < T; ++t) {
     const torch::Tensor x = observe(obs_, /*update_normalizer=*/true);
-    state_ = state_.reset_where(starts_.to(dev));
     if (config_.recurrent) {
+      state_ = state_.reset_where(starts_.to(dev));
       states[0].push_back(state_.actor_h);
       states[1].push_back(state_.actor_c);
       states[2].push_back(state_.critic_h);
       states[3].push_back(state_.critic_c);
     }
-    auto [dist, value] = model_->forward(x, config_.recurrent ? &state_ : nullptr);
-    const torch::Tensor action = dist.sample();
+    torch::Tensor action, log_prob, value;
+    if (fused_) {
+      auto a = fused_->act(x);
+      action = a.action, log_prob = a.log_prob, value = a.value;
+    } else {
+      auto [dist, v] = model_->forward(x, config_.recurrent ? &state_ : nullptr);
+      action = dist.sample(), log_prob = dist.log_prob(action), value = v;
+    }
     VecStep s = env_->step(action);
     if (observer_) observer_(obs_, action, s);
 
     // A truncated episode's last state is not terminal: bootstrap from the
     // value of its final observation (computed with the state it ended in).
-    torch::Tensor tv = torch::zeros({N}, torch::TensorOptions().device(dev));
-    const torch::Tensor trunc = s.truncated & ~s.terminated;
-    if (trunc.any().item<bool>()) {
+    const torch::Tensor reward = s.reward.contiguous(), terminated = s.terminated.contiguous(),
+                        truncated = s.truncated.contiguous();
+    const float* rew = reward.data_ptr<float>();
+    const bool* term = terminated.data_ptr<bool>();
+    const bool* trunc = truncated.data_ptr<bool>();
+    const bool* was_start = starts_.data_ptr<bool>();
+    torch::Tensor ended = torch::empty({N}, torch::kBool);
+    bool any_truncated = false;
+    for (int64_t n = 0, i = t * N; n < N; ++n, ++i) {
+      rewards.data_ptr<float>()[i] = rew[n];
+      terms.data_ptr<float>()[i] = term[n] ? 1.f : 0.f;
+      ends.data_ptr<float>()[i] = term[n] || trunc[n] ? 1.f : 0.f;
+      starts.data_ptr<bool>()[i] = was_start[n];
+      ended.data_ptr<bool>()[n] = term[n] || trunc[n];
+      any_truncated = any_truncated || (trunc[n] && !term[n]);
+    }
+    if (any_truncated) {
       RecurrentState after = state_;
-      tv = model_->value(observe(s.final_obs, false), config_.recurrent ? &after : nullptr) *
-           trunc.to(dev, torch::kFloat32);
+      const torch::Tensor v =
+          model_->value(observe(s.final_obs, false), config_.recurrent ? &after : nullptr).to(torch::kCPU);
+      for (int64_t n = 0; n < N; ++n)
+        if (trunc[n] && !term[n]) trunc_values.data_ptr<float>()[t * N + n] = v.data_ptr<float>()[n];
     }
     obs.push_back(x);
     actions.push_back(action);
-    logps.push_back(dist.log_prob(action));
+    logps.push_back(log_prob);
     values.push_back(value);
-    rewards.push_back(s.reward.to(dev));
-    terms.push_back(s.terminated.to(dev, torch::kFloat32));
-    const torch::Tensor ended = s.terminated | s.truncated;
-    ends.push_back(ended.to(dev, torch::kFloat32));
-    trunc_values.push_back(tv);
-    starts.push_back(starts_.to(dev));
     for (const auto& e : s.episodes) {
       const int64_t step = step_base + (t + 1) * N;
       log.write(step, tag_ + "episode_return", e.ret);
@@ -114,10 +139,10 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
   r.actions = torch::stack(actions);
   r.log_probs = torch::stack(logps);
   r.values = torch::stack(values);
-  r.rewards = torch::stack(rewards);
-  r.terminated = torch::stack(terms);
-  r.ended = torch::stack(ends);
-  r.starts = torch::stack(starts);
+  r.rewards = rewards.to(dev);
+  r.terminated = terms.to(dev);
+  r.ended = ends.to(dev);
+  r.starts = starts.to(dev);
   for (auto& s : states)
     if (!s.empty()) r.states.push_back(torch::stack(s));
 
@@ -126,8 +151,7 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
   RecurrentState tail = state_.reset_where(starts_.to(dev));
   const torch::Tensor last_value = model_->value(observe(obs_, false), config_.recurrent ? &tail : nullptr);
   torch::Tensor next = torch::cat({r.values.slice(0, 1), last_value.unsqueeze(0)}, 0);
-  const torch::Tensor trunc_v = torch::stack(trunc_values);
-  r.next_values = torch::where(r.ended > 0, trunc_v, next);
+  r.next_values = torch::where(r.ended > 0, trunc_values.to(dev), next);
   r.advantages = gae_advantages(r.rewards, r.values, r.next_values, r.terminated, r.ended, config_.gamma,
                                 config_.gae_lambda)
                      .to(dev);
@@ -172,16 +196,38 @@ PpoStats PpoAgent::update(const Rollout& r) {
   for (int64_t epoch = 0; epoch < config_.epochs; ++epoch) {
     double epoch_kl = 0;
     int64_t epoch_mbs = 0;
+    const GradientClip clip{config_.max_grad_norm, 0.0};
     // One minibatch: loss on `rows` of the rollout, one gradient step.
     auto step = [&](const ActionDist& dist, const torch::Tensor& values, const torch::Tensor& rows) {
       const double kl_before = acc["approx_kl"];
       const torch::Tensor loss = minibatch_loss(dist, values, r, rows, acc);
       epoch_kl += acc["approx_kl"] - kl_before;
-      grad_norm += gradient_step(*optimizer_, loss, GradientClip{config_.max_grad_norm, 0.0});
+      grad_norm += gradient_step(*optimizer_, loss, clip);
       ++minibatches;
       ++epoch_mbs;
     };
-    if (!config_.recurrent) {
+    if (fused_) {
+      // The same minibatches, losses and step; gradients by hand (ppo_fused.h).
+      const torch::Tensor perm = torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64));
+      const torch::Tensor flat_obs = r.obs.reshape({M, -1});
+      const torch::Tensor flat_actions = r.actions.dim() == 2 ? r.actions.reshape({M}) : r.actions.reshape({M, -1});
+      const torch::Tensor flat_rest =  // old log-prob, old value, advantage, return: one gather per minibatch
+          torch::stack({r.log_probs.reshape({M}), r.values.reshape({M}), r.advantages.reshape({M}),
+                        r.returns.reshape({M})},
+                       1);
+      for (int64_t start = 0; start < M; start += config_.minibatch_size) {
+        const torch::Tensor rows = perm.slice(0, start, std::min(M, start + config_.minibatch_size));
+        const torch::Tensor rest = flat_rest.index_select(0, rows);
+        const double kl_before = acc["approx_kl"];
+        const double loss = fused_->loss_and_grad(flat_obs.index_select(0, rows), flat_actions.index_select(0, rows),
+                                                  rest.select(1, 0), rest.select(1, 1), rest.select(1, 2),
+                                                  rest.select(1, 3), acc);
+        epoch_kl += acc["approx_kl"] - kl_before;
+        grad_norm += gradient_step(*optimizer_, loss, clip);
+        ++minibatches;
+        ++epoch_mbs;
+      }
+    } else if (!config_.recurrent) {
       const torch::Tensor perm = torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
       const torch::Tensor flat_obs = r.obs.reshape({M, -1});
       for (int64_t start = 0; start < M; start += config_.minibatch_size) {

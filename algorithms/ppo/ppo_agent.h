@@ -14,6 +14,7 @@
 #include "algorithms/policy.h"
 #include "algorithms/ppo/obs_adapter.h"
 #include "algorithms/ppo/ppo_config.h"
+#include "algorithms/ppo/ppo_fused.h"
 #include "core/checkpoint.h"
 #include "core/scalars.h"
 #include "models/actor_critic.h"
@@ -83,6 +84,7 @@ class PpoAgent {
   ActorCritic model_{nullptr};
   ObsNormalizer normalizer_{nullptr};
   std::unique_ptr<FlatAdam> optimizer_;
+  std::unique_ptr<FusedPpo> fused_;  // set when the model and device allow it
   PpoPolicy policy_;
   int64_t total_updates_ = 1;
   int64_t updates_ = 0;

@@ -30,6 +30,7 @@ PpoConfig read_ppo_config(ConfigReader& c) {
   p.recurrent = c.boolean("recurrent", p.recurrent);
   p.lstm_hidden = c.integer("lstm_hidden", p.lstm_hidden, Range::closed(1, 1 << 14));
   p.bptt = c.integer("bptt", p.bptt, Range::closed(1, 1 << 20));
+  p.fused_update = c.boolean("fused_update", p.fused_update);
   if (p.recurrent && p.horizon % p.bptt != 0)
     c.fail("bptt", "must divide horizon (" + std::to_string(p.horizon) + ") for the recurrent policy, got " +
                        std::to_string(p.bptt));

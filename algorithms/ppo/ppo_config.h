@@ -40,6 +40,9 @@ struct PpoConfig {
   bool recurrent = false;
   int64_t lstm_hidden = 64;
   int64_t bptt = 32;  // sequence length for truncated backpropagation through time
+  // Hand-written loss gradient for MLP actor-critics on the CPU
+  // (ppo_fused.h; the same maths, no autograd graph); false: autograd always.
+  bool fused_update = true;
 };
 
 // Reads the PPO keys of a method section (the caller reads its own keys and finishes it).
