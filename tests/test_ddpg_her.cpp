@@ -246,8 +246,9 @@ TEST_CASE("ddpg-her: parking runs log success per view, resume exactly, and refu
       REQUIRE(got == expected);
       continue;
     }
-    // The multi-view learner's resume is close, not bit-exact (its reconstruction updates differ in the 6th digit
-    // after a resume; cause not found): the same rows, every value within 2%.
+    // The multi-view learner's resume here is close, not bit-exact: L_p of the first iteration after the resume is
+    // identical, its reconstruction updates are not (L_r 0.2%, L_r_kl 5e-6 relative). Saving the frozen reference
+    // with the learner did not change that; cause not found. The same rows, every value within 2%.
     REQUIRE(after.size() == before.size());
     for (size_t i = 0; i < after.size(); ++i) {
       INFO(before[i].step << " " << before[i].tag);

@@ -193,6 +193,7 @@ void MultiViewLearner::save(CheckpointWriter& ckpt, const std::string& prefix) c
   ckpt.add_counter(prefix + ".iterations", iterations_);
   ckpt.add_counter(prefix + ".prediction_updates", prediction_updates_);
   ckpt.add_counter(prefix + ".reconstruction_updates", reconstruction_updates_);
+  ckpt.add_module(prefix + ".reference", reference_->module());
 }
 
 void MultiViewLearner::load(CheckpointReader& ckpt, const std::string& prefix) {
@@ -203,7 +204,14 @@ void MultiViewLearner::load(CheckpointReader& ckpt, const std::string& prefix) {
   iterations_ = ckpt.counter(prefix + ".iterations");
   prediction_updates_ = ckpt.counter(prefix + ".prediction_updates");
   reconstruction_updates_ = ckpt.counter(prefix + ".reconstruction_updates");
-  refresh_reference();
+  // Re-copying view 0 here instead made resumed MV-PT runs drift: its
+  // correspondence steps train view 0 after the iteration's refresh.
+  if (ckpt.has("arch." + prefix + ".reference")) {
+    ckpt.load_module(prefix + ".reference", reference_->module());
+    for (auto& p : reference_->module().parameters()) p.set_requires_grad(false);
+  } else {
+    refresh_reference();  // checkpoints written before the reference was saved
+  }
 }
 
 }  // namespace mvrl

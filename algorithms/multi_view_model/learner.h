@@ -99,8 +99,9 @@ class MultiViewLearner {
   std::string pair_name(int64_t view) const;
 
   // Everything needed to continue exactly (model, both optimisers, counters);
-  // call between iterations (the reference is then a copy of view 0, and is
-  // re-made on load). The data source's RNG and torch's are the caller's.
+  // call between iterations (the frozen reference is saved too: a caller may
+  // have trained view 0 since its refresh). The data source's RNG and
+  // torch's are the caller's.
   void save(CheckpointWriter& ckpt, const std::string& prefix = "mvm") const;
   void load(CheckpointReader& ckpt, const std::string& prefix = "mvm");
 

@@ -87,6 +87,10 @@ class FrozenReference {
   void refresh(const torch::nn::Module& source);
   DiagGaussian encode(const torch::Tensor& obs) const;  // under NoGradGuard
   std::vector<torch::Tensor> parameters() const { return copy_->parameters(); }
+  // For checkpoints: callers may train view 0 after the last refresh (MV-PT's
+  // correspondence steps do), so the copy is state of its own.
+  torch::nn::Module& module() { return *copy_; }
+  const torch::nn::Module& module() const { return *copy_; }
 
  private:
   std::shared_ptr<torch::nn::Module> copy_;
