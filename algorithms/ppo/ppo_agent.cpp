@@ -197,14 +197,17 @@ PpoStats PpoAgent::update(const Rollout& r) {
     double epoch_kl = 0;
     int64_t epoch_mbs = 0;
     const GradientClip clip{config_.max_grad_norm, 0.0};
-    // One minibatch: loss on `rows` of the rollout, one gradient step.
-    auto step = [&](const ActionDist& dist, const torch::Tensor& values, const torch::Tensor& rows) {
+    // One minibatch: `minibatch()` adds its statistics to `acc`, takes one
+    // gradient step and returns the gradient norm.
+    auto step = [&](const std::function<double()>& minibatch) {
       const double kl_before = acc["approx_kl"];
-      const torch::Tensor loss = minibatch_loss(dist, values, r, rows, acc);
+      grad_norm += minibatch();
       epoch_kl += acc["approx_kl"] - kl_before;
-      grad_norm += gradient_step(*optimizer_, loss, clip);
       ++minibatches;
       ++epoch_mbs;
+    };
+    auto autograd_step = [&](const ActionDist& dist, const torch::Tensor& values, const torch::Tensor& rows) {
+      step([&] { return gradient_step(*optimizer_, minibatch_loss(dist, values, r, rows, acc), clip); });
     };
     if (fused_) {
       // The same minibatches, losses and step; gradients by hand (ppo_fused.h).
@@ -218,14 +221,12 @@ PpoStats PpoAgent::update(const Rollout& r) {
       for (int64_t start = 0; start < M; start += config_.minibatch_size) {
         const torch::Tensor rows = perm.slice(0, start, std::min(M, start + config_.minibatch_size));
         const torch::Tensor rest = flat_rest.index_select(0, rows);
-        const double kl_before = acc["approx_kl"];
-        const double loss = fused_->loss_and_grad(flat_obs.index_select(0, rows), flat_actions.index_select(0, rows),
-                                                  rest.select(1, 0), rest.select(1, 1), rest.select(1, 2),
-                                                  rest.select(1, 3), acc);
-        epoch_kl += acc["approx_kl"] - kl_before;
-        grad_norm += gradient_step(*optimizer_, loss, clip);
-        ++minibatches;
-        ++epoch_mbs;
+        step([&] {
+          const double loss =
+              fused_->loss_and_grad(flat_obs.index_select(0, rows), flat_actions.index_select(0, rows),
+                                    rest.select(1, 0), rest.select(1, 1), rest.select(1, 2), rest.select(1, 3), acc);
+          return gradient_step(*optimizer_, loss, clip);
+        });
       }
     } else if (!config_.recurrent) {
       const torch::Tensor perm = torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
@@ -233,7 +234,7 @@ PpoStats PpoAgent::update(const Rollout& r) {
       for (int64_t start = 0; start < M; start += config_.minibatch_size) {
         const torch::Tensor rows = perm.slice(0, start, std::min(M, start + config_.minibatch_size));
         auto [dist, values] = model_->forward(flat_obs.index_select(0, rows));
-        step(dist, values, rows);
+        autograd_step(dist, values, rows);
       }
     } else {
       // Whole sequences of `bptt` steps per env, each starting from the
@@ -262,7 +263,7 @@ PpoStats PpoAgent::update(const Rollout& r) {
             model_->forward_sequence(obs_seq.index_select(1, ks), starts_seq.index_select(1, ks), st);
         const torch::Tensor s_of = ks.div(N, "floor"), n_of = ks.remainder(N);
         const torch::Tensor rows = ((s_of.unsqueeze(0) * L + t_idx.unsqueeze(1)) * N + n_of.unsqueeze(0)).reshape({-1});
-        step(dist, values, rows);
+        autograd_step(dist, values, rows);
       }
     }
     ++epochs_run;
