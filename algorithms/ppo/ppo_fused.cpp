@@ -47,10 +47,10 @@ void FusedPpo::prepare_act() {
   }
 }
 
-void FusedPpo::forward_row(const Net& net, const float* x, float* out) {
+void FusedPpo::forward_row(Net& net, const float* x, float* out) {
   for (size_t l = 0; l < net.layers.size(); ++l) {
     const int64_t in = net.layers[l].weight.size(1), width = net.layers[l].weight.size(0);
-    float* y = l + 1 < net.layers.size() ? const_cast<float*>(net.row[l].data()) : out;
+    float* y = l + 1 < net.layers.size() ? net.row[l].data() : out;
     const float* b = net.layers[l].bias.data_ptr<float>();
     const float* wt = net.weight_t[l].data();
     // y = b + x W^T, 16 outputs at a time held in registers, accumulating

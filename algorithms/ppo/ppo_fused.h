@@ -72,7 +72,7 @@ class FusedPpo {
   void backward(Net& net, const torch::Tensor& obs);  // from net.d_output
   void allocate(Net& net, int64_t batch);
   // One row through a net with the transposed weights of prepare_act().
-  void forward_row(const Net& net, const float* x, float* out);
+  void forward_row(Net& net, const float* x, float* out);
 
   PpoConfig config_;
   bool discrete_;
