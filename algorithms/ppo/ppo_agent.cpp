@@ -76,6 +76,11 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
   torch::Tensor rewards = torch::empty({T, N}, f32), terms = torch::empty({T, N}, f32),
                 ends = torch::empty({T, N}, f32), starts = torch::empty({T, N}, torch::kBool),
                 trunc_values = torch::zeros({T, N}, f32);
+  float* rewards_p = rewards.data_ptr<float>();
+  float* terms_p = terms.data_ptr<float>();
+  float* ends_p = ends.data_ptr<float>();
+  bool* starts_p = starts.data_ptr<bool>();
+  float* trunc_values_p = trunc_values.data_ptr<float>();
   if (fused_) fused_->prepare_act();
   for (int64_t t = 0; t < T; ++t) {
     const torch::Tensor x = observe(obs_, /*update_normalizer=*/true);
@@ -106,13 +111,14 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
     const bool* trunc = truncated.data_ptr<bool>();
     const bool* was_start = starts_.data_ptr<bool>();
     torch::Tensor ended = torch::empty({N}, torch::kBool);
+    bool* ended_p = ended.data_ptr<bool>();
     bool any_truncated = false;
     for (int64_t n = 0, i = t * N; n < N; ++n, ++i) {
-      rewards.data_ptr<float>()[i] = rew[n];
-      terms.data_ptr<float>()[i] = term[n] ? 1.f : 0.f;
-      ends.data_ptr<float>()[i] = term[n] || trunc[n] ? 1.f : 0.f;
-      starts.data_ptr<bool>()[i] = was_start[n];
-      ended.data_ptr<bool>()[n] = term[n] || trunc[n];
+      ended_p[n] = term[n] || trunc[n];
+      rewards_p[i] = rew[n];
+      terms_p[i] = term[n] ? 1.f : 0.f;
+      ends_p[i] = ended_p[n] ? 1.f : 0.f;
+      starts_p[i] = was_start[n];
       any_truncated = any_truncated || (trunc[n] && !term[n]);
     }
     if (any_truncated) {
@@ -120,7 +126,7 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
       const torch::Tensor v =
           model_->value(observe(s.final_obs, false), config_.recurrent ? &after : nullptr).to(torch::kCPU);
       for (int64_t n = 0; n < N; ++n)
-        if (trunc[n] && !term[n]) trunc_values.data_ptr<float>()[t * N + n] = v.data_ptr<float>()[n];
+        if (trunc[n] && !term[n]) trunc_values_p[t * N + n] = v.data_ptr<float>()[n];
     }
     obs.push_back(x);
     actions.push_back(action);
@@ -193,10 +199,20 @@ PpoStats PpoAgent::update(const Rollout& r) {
   std::map<std::string, double> acc;
   int64_t minibatches = 0, epochs_run = 0;
   double grad_norm = 0;
+  const GradientClip clip{config_.max_grad_norm, 0.0};
+  // The fused path's flat views of the rollout, built once for all epochs.
+  torch::Tensor flat_obs, flat_actions, flat_rest;
+  if (fused_) {
+    flat_obs = r.obs.reshape({M, -1});
+    flat_actions = r.actions.dim() == 2 ? r.actions.reshape({M}) : r.actions.reshape({M, -1});
+    flat_rest =  // old log-prob, old value, advantage, return: one gather per minibatch
+        torch::stack({r.log_probs.reshape({M}), r.values.reshape({M}), r.advantages.reshape({M}),
+                      r.returns.reshape({M})},
+                     1);
+  }
   for (int64_t epoch = 0; epoch < config_.epochs; ++epoch) {
     double epoch_kl = 0;
     int64_t epoch_mbs = 0;
-    const GradientClip clip{config_.max_grad_norm, 0.0};
     // One minibatch: `minibatch()` adds its statistics to `acc`, takes one
     // gradient step and returns the gradient norm.
     auto step = [&](const std::function<double()>& minibatch) {
@@ -212,12 +228,6 @@ PpoStats PpoAgent::update(const Rollout& r) {
     if (fused_) {
       // The same minibatches, losses and step; gradients by hand (ppo_fused.h).
       const torch::Tensor perm = torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64));
-      const torch::Tensor flat_obs = r.obs.reshape({M, -1});
-      const torch::Tensor flat_actions = r.actions.dim() == 2 ? r.actions.reshape({M}) : r.actions.reshape({M, -1});
-      const torch::Tensor flat_rest =  // old log-prob, old value, advantage, return: one gather per minibatch
-          torch::stack({r.log_probs.reshape({M}), r.values.reshape({M}), r.advantages.reshape({M}),
-                        r.returns.reshape({M})},
-                       1);
       for (int64_t start = 0; start < M; start += config_.minibatch_size) {
         const torch::Tensor rows = perm.slice(0, start, std::min(M, start + config_.minibatch_size));
         const torch::Tensor rest = flat_rest.index_select(0, rows);
