@@ -54,6 +54,9 @@ MultiViewLearnerOptions read_learner_options(ConfigReader& c) {
   o.loss.detach_latent_target = c.boolean("detach_latent_target", o.loss.detach_latent_target);
   o.loss.alignment_alpha = c.number("alignment_alpha", o.loss.alignment_alpha, Range::at_least(0));
   o.loss.alignment_beta = c.number("alignment_beta", o.loss.alignment_beta, Range::at_least(0));
+  o.loss.alignment_means = c.string("alignment_means", "batch", {"batch", "time_step"}) == "time_step"
+                               ? MultiViewLossOptions::AlignmentMeans::kTimeStep
+                               : MultiViewLossOptions::AlignmentMeans::kBatch;
   return o;
 }
 
@@ -133,7 +136,11 @@ LearnerStats MultiViewLearner::reconstruction_update(const MultiViewBatch& input
     stats["L_r_kl/" + names_[v]] = r.kl.item<double>();
     auto loss = r.total;
     if (v > 0 || options_.align_view0) {
-      const auto h = alignment_loss(DiagGaussian(r.mean, r.log_std), ref, options_.loss.alignment_alpha, options_.loss.alignment_beta);
+      const int64_t groups = options_.loss.alignment_means == MultiViewLossOptions::AlignmentMeans::kTimeStep
+                                 ? batch.frames[v].size(1)  // L + 1 frames per sequence
+                                 : 1;
+      const auto h = alignment_loss(DiagGaussian(r.mean, r.log_std), ref, options_.loss.alignment_alpha,
+                                    options_.loss.alignment_beta, groups);
       stats["L_H/" + names_[v]] = h.item<double>();
       loss = loss + options_.alignment_weight * h;
     }

@@ -110,15 +110,23 @@ PredictionLoss prediction_loss(const MultiViewModelImpl& model, int64_t view, co
 }
 
 torch::Tensor alignment_loss(const DiagGaussian& posterior, const DiagGaussian& reference, double alpha,
-                             double beta) {
+                             double beta, int64_t groups) {
   TORCH_CHECK(posterior.mean.dim() == 2 && reference.mean.dim() == 2 &&
                   posterior.mean.size(1) == reference.mean.size(1),
               "alignment_loss: expected posteriors [N, K] and [M, K], got ", posterior.mean.sizes(), " and ",
               reference.mean.sizes());
-  const auto mu_gap = posterior.mean.mean(0) - reference.mean.detach().mean(0);
+  TORCH_CHECK(groups >= 1, "alignment_loss: groups must be >= 1, got ", groups);
+  if (groups > 1)
+    TORCH_CHECK(posterior.mean.size(0) == reference.mean.size(0) && posterior.mean.size(0) % groups == 0,
+                "alignment_loss: ", groups, " groups need two posteriors of the same number of rows, a multiple of ",
+                groups, "; got ", posterior.mean.size(0), " and ", reference.mean.size(0));
+  const int64_t k = posterior.mean.size(1);
+  // Rows are [B, groups] flattened (row = b * groups + g): one mean per group, over b.
+  const auto group_mean = [&](const torch::Tensor& x) { return x.reshape({-1, groups, k}).mean(0); };
+  const auto mu_gap = group_mean(posterior.mean) - group_mean(reference.mean.detach());
   // logvar = 2 log_std.
-  const auto logvar_gap = 2.0 * (posterior.log_std.mean(0) - reference.log_std.detach().mean(0));
-  return alpha * (mu_gap * mu_gap).sum() + beta * (logvar_gap * logvar_gap).sum();
+  const auto logvar_gap = 2.0 * (group_mean(posterior.log_std) - group_mean(reference.log_std.detach()));
+  return (alpha * (mu_gap * mu_gap).sum(1) + beta * (logvar_gap * logvar_gap).sum(1)).mean();
 }
 
 torch::Tensor transformation_loss(const MultiViewModelImpl& model, int64_t to, const torch::Tensor& obs_view0,

@@ -45,6 +45,10 @@ struct MultiViewLossOptions {
   bool detach_latent_target = true;
   double alignment_alpha = 1.0;  // weight on the batch-mean-of-mu distance
   double alignment_beta = 0.1;   // weight on the batch-mean-of-logvar distance
+  // L_H's means: over the whole minibatch (the authors), or per time step over
+  // the sequences (the paper's formula; with corresponding views and a small
+  // batch this is close to matching each frame's latent).
+  enum class AlignmentMeans { kBatch, kTimeStep } alignment_means = AlignmentMeans::kBatch;
 };
 
 struct ReconstructionLoss {
@@ -64,8 +68,13 @@ PredictionLoss prediction_loss(const MultiViewModelImpl& model, int64_t view, co
                                const torch::Tensor& actions, const MultiViewLossOptions& options);
 
 // L_H for posteriors over [N, K] batches; `reference` is treated as a constant.
+// groups = 1: one mean over all N rows (the authors). groups = G: the rows are
+// [B, G] flattened (G time steps of B sequences) and each time step's mean over
+// the B sequences is aligned, the distances averaged over the G steps (the
+// paper's L_H, which sums ||mean_b mu_t^i - mean_b mu_t^1|| over t). Needs the
+// reference's rows to correspond to the posterior's.
 torch::Tensor alignment_loss(const DiagGaussian& posterior, const DiagGaussian& reference, double alpha,
-                             double beta);
+                             double beta, int64_t groups = 1);
 
 // L_t: view 0's observations [N, ...] -> posterior mean -> view `to`'s decoder,
 // squared error against view `to`'s observations [N, ...]. No gradients.
