@@ -71,13 +71,21 @@ void ConvVAEImpl::reset() {
       "decoder", torch::nn::Sequential(deconv(kFlatFeatures, 128, 5), torch::nn::ReLU(), deconv(128, 64, 5),
                                        torch::nn::ReLU(), deconv(64, 32, 6), torch::nn::ReLU(),
                                        deconv(32, options.channels(), 6)));
+  input_offset = register_buffer("input_offset", torch::zeros({1, options.channels(), 1, 1}));
+}
+
+void ConvVAEImpl::set_input_offset(const torch::Tensor& per_channel) {
+  TORCH_CHECK(per_channel.numel() == options.channels(), "ConvVAE::set_input_offset: expected ", options.channels(),
+              " values (one per channel), got ", per_channel.sizes());
+  torch::NoGradGuard no_grad;
+  input_offset.copy_(per_channel.reshape({1, options.channels(), 1, 1}));
 }
 
 DiagGaussian ConvVAEImpl::encode(const torch::Tensor& obs) {
   TORCH_CHECK(obs.dim() == 4 && obs.size(1) == options.channels() && obs.size(2) == kImageSize &&
                   obs.size(3) == kImageSize,
               "ConvVAE::encode: expected images [B, ", options.channels(), ", 64, 64], got ", obs.sizes());
-  const auto features = encoder->forward(obs);
+  const auto features = encoder->forward(obs - input_offset);
   return DiagGaussian(mu(features), 0.5 * logvar(features));
 }
 

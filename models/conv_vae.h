@@ -26,6 +26,13 @@ class ConvVAEImpl : public torch::nn::Cloneable<ConvVAEImpl>, public ViewModel {
   void reset() override;
 
   DiagGaussian encode(const torch::Tensor& obs) override;  // [B, C, 64, 64] -> [B, K]
+  // The encoder sees obs - offset (per channel; zero after reset()). Set it to
+  // the data's mean pixel so that every view's background enters as about 0:
+  // an inverted view (background 1) otherwise starts with every ReLU feature
+  // dominated by the constant background and its encoder does not learn.
+  // A buffer, so it is saved and loaded with the module. The decoder's
+  // targets stay the raw [0, 1] pixels.
+  void set_input_offset(const torch::Tensor& per_channel);
   torch::Tensor decode(const torch::Tensor& z) override;   // [B, K] -> logits [B, C, 64, 64]
   ObservationLikelihood likelihood() const override { return ObservationLikelihood::kBernoulli; }
   int64_t latent_dim() const override { return options.latent_dim(); }
@@ -38,6 +45,7 @@ class ConvVAEImpl : public torch::nn::Cloneable<ConvVAEImpl>, public ViewModel {
   torch::nn::Linear mu{nullptr}, logvar{nullptr};
   torch::nn::Linear decoder_input{nullptr};  // first decoder layer: K -> 1024
   torch::nn::Sequential decoder{nullptr};    // transposed-conv stack to logits
+  torch::Tensor input_offset;                // [1, C, 1, 1]
 };
 TORCH_MODULE(ConvVAE);
 

@@ -7,8 +7,9 @@ namespace mvrl {
 MlpVAEImpl::MlpVAEImpl(MlpVAEOptions o) : options(std::move(o)) { reset(); }
 
 void MlpVAEImpl::reset() {
-  TORCH_CHECK(options.obs_dim() > 0 && options.latent_dim() > 0 && !options.hidden().empty(),
-              "MlpVAE: obs_dim and latent_dim must be positive and hidden non-empty");
+  // hidden empty: a linear encoder and decoder (an affine map between two
+  // views is then learnt exactly and holds outside the training data).
+  TORCH_CHECK(options.obs_dim() > 0 && options.latent_dim() > 0, "MlpVAE: obs_dim and latent_dim must be positive");
   encoder = register_module(
       "encoder", Mlp(MlpOptions(options.obs_dim(), options.hidden(), 0).activation(options.activation())));
   // Unit gain (not the policy head's 0.01): the posterior means must spread

@@ -31,6 +31,13 @@ TEST_CASE("multi-view model: ConvVAE shapes and shape errors", "[multi_view_mode
   MVRL_REQUIRE_THROWS_CONTAINING(vae->decode(torch::rand({3, 8})), "expected latents [B, 32]");
   ConvVAE small(ConvVAEOptions().channels(3).latent_dim(4));
   REQUIRE(same_shape(small->decode(small->encode(torch::rand({2, 3, 64, 64})).mean), {2, 3, 64, 64}));
+  // The input offset: the encoder sees obs - offset per channel; it is a buffer (saved with the module).
+  const auto x = torch::rand({2, 3, 64, 64});
+  const auto before = small->encode(x - torch::tensor({0.25f, 0.5f, 0.75f}).reshape({1, 3, 1, 1})).mean;
+  small->set_input_offset(torch::tensor({0.25f, 0.5f, 0.75f}));
+  REQUIRE(torch::allclose(small->encode(x).mean, before, 1e-5, 1e-5));
+  REQUIRE(small->named_buffers().contains("input_offset"));
+  MVRL_REQUIRE_THROWS_CONTAINING(small->set_input_offset(torch::zeros({2})), "expected 3 values (one per channel)");
 }
 
 TEST_CASE("multi-view model: the CPU transposed-convolution path equals LibTorch's, values and gradients",
@@ -61,6 +68,20 @@ TEST_CASE("multi-view model: MlpVAE shapes and shape errors", "[multi_view_model
   REQUIRE(same_shape(vae->decode(q.rsample()), {4, 5}));
   REQUIRE(vae->likelihood() == ObservationLikelihood::kGaussian);
   MVRL_REQUIRE_THROWS_CONTAINING(vae->encode(torch::randn({4, 6})), "expected observations [B, 5]");
+}
+
+TEST_CASE("multi-view model: an MlpVAE without hidden layers is affine", "[multi_view_model]") {
+  torch::manual_seed(5);
+  MlpVAE vae(MlpVAEOptions(5).latent_dim(3).hidden({}));
+  const auto a = torch::randn({2, 5}), b = torch::randn({2, 5});
+  const auto mid = vae->encode(0.5 * (a + b)).mean;
+  // An affine map sends midpoints to midpoints, far outside the inputs' range too.
+  REQUIRE(torch::allclose(mid, 0.5 * (vae->encode(a).mean + vae->encode(b).mean), 1e-5, 1e-5));
+  REQUIRE(torch::allclose(vae->encode(100.0 * a).mean - vae->encode(torch::zeros({2, 5})).mean,
+                          100.0 * (vae->encode(a).mean - vae->encode(torch::zeros({2, 5})).mean), 1e-3, 1e-3));
+  const auto z = torch::randn({2, 3}), w = torch::randn({2, 3});
+  REQUIRE(torch::allclose(vae->decode(0.5 * (z + w)), 0.5 * (vae->decode(z) + vae->decode(w)), 1e-5, 1e-5));
+  REQUIRE(same_shape(vae->decode(z), {2, 5}));
 }
 
 TEST_CASE("multi-view model: latent memory shapes, and a sequence equals stepping", "[multi_view_model]") {
@@ -169,6 +190,37 @@ TEST_CASE("multi-view model: the alignment loss on hand-made batches", "[multi_v
                                                                                         torch::zeros({2, 3})),
                                                 1.0, 0.1),
                                  "alignment_loss: expected posteriors");
+}
+
+TEST_CASE("multi-view model: the per-time-step alignment loss (the paper's L_H)", "[multi_view_model]") {
+  // Rows are [B = 2 sequences, G = 2 time steps]: step 0 holds rows 0 and 2, step 1 rows 1 and 3.
+  const auto mu = torch::tensor({{1.0}, {2.0}, {3.0}, {4.0}}, torch::kFloat64).requires_grad_();
+  const auto log_std = torch::zeros({4, 1}, torch::kFloat64);
+  const auto zero = torch::zeros({4, 1}, torch::kFloat64);
+  // Step means 2 and 3 against 0: (4 + 9) / 2; one mean over the batch (2.5) gives 6.25.
+  REQUIRE(alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(zero, zero), 1.0, 0.0, 2).item<double>() ==
+          Approx(6.5));
+  REQUIRE(alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(zero, zero), 1.0, 0.0).item<double>() ==
+          Approx(6.25));
+  // Swapping sequences within a time step keeps every step's mean; swapping time steps does not.
+  const auto same_steps = torch::tensor({{3.0}, {4.0}, {1.0}, {2.0}}, torch::kFloat64);
+  const auto swapped_steps = torch::tensor({{2.0}, {1.0}, {4.0}, {3.0}}, torch::kFloat64);
+  REQUIRE(alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(same_steps, log_std), 1.0, 0.1, 2).item<double>() ==
+          Approx(0.0).margin(1e-12));
+  REQUIRE(alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(swapped_steps, log_std), 1.0, 0.1, 2)
+              .item<double>() == Approx(1.0));
+  REQUIRE(alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(swapped_steps, log_std), 1.0, 0.1).item<double>() ==
+          Approx(0.0).margin(1e-12));
+  // The logvar term per step: logvar = 2 log_std, step 0 gap 2, step 1 gap 0 -> 0.1 * 4 / 2.
+  const auto ls = torch::tensor({{1.0}, {0.0}, {1.0}, {0.0}}, torch::kFloat64);
+  REQUIRE(alignment_loss(DiagGaussian(zero, ls), DiagGaussian(zero, zero), 1.0, 0.1, 2).item<double>() ==
+          Approx(0.2));
+  // d/d mu_0 = 2 * (2 - 0) / 2 sequences / 2 steps.
+  alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(zero, zero), 1.0, 0.0, 2).backward();
+  REQUIRE(mu.grad()[0][0].item<double>() == Approx(1.0));
+  MVRL_REQUIRE_THROWS_CONTAINING(
+      alignment_loss(DiagGaussian(mu, log_std), DiagGaussian(torch::zeros({3, 1}), torch::zeros({3, 1})), 1.0, 0.1, 2),
+      "2 groups need two posteriors of the same number of rows");
 }
 
 TEST_CASE("multi-view model: the frozen reference is really frozen", "[multi_view_model]") {

@@ -13,6 +13,7 @@
 #include "algorithms/multi_view_model/analysis.h"
 #include "algorithms/multi_view_model/learner.h"
 #include "algorithms/multi_view_model/world_models.h"
+#include "models/conv_vae.h"
 #include "core/device.h"
 #include "core/plot.h"
 #include "core/progress.h"
@@ -51,6 +52,7 @@ struct Config {
   bool corresponding = true;
   int64_t iterations = 0;
   int64_t latent_dim = 32, memory_hidden = 32;
+  bool center_inputs = true;  // each ConvVAE's encoder sees frame - the view's mean pixel
   MultiViewLearnerOptions learner;
   EvalConfig eval;
   int64_t checkpoint_every = 0;
@@ -91,6 +93,7 @@ Config read_config(const json& config) {
   auto model = c.object_or_empty("model");
   x.latent_dim = model.integer("latent_dim", 32, Range::closed(1, 4096));
   x.memory_hidden = model.integer("memory_hidden", 32, Range::closed(1, 65536));
+  x.center_inputs = model.boolean("center_inputs", true);
   model.finish();
   auto learner = c.object_or_empty("learner");
   x.learner = read_learner_options(learner);
@@ -153,6 +156,20 @@ MultiViewModel make_model(const Config& x, int64_t views, int64_t num_actions) {
                        .memory_hidden(x.memory_hidden));
   m->to(runtime_device());
   return m;
+}
+
+// Each view's mean pixel over a fixed sample of training windows, as its
+// encoder's input offset (its own random stream: the training draws are the
+// same with or without it).
+void center_inputs(MultiViewModel& model, const pong::SequenceLoader& loader, uint64_t seed) {
+  Rng rng(derive_seed(seed, 500));
+  const auto sample = loader.sample(64, 10, rng);
+  for (int64_t v = 0; v < model->num_views(); ++v) {
+    auto* vae = dynamic_cast<ConvVAEImpl*>(model->view_module(v).get());
+    if (!vae) continue;
+    const auto& f = sample.frames[static_cast<size_t>(v)];  // [B, L+1, C, 64, 64]
+    vae->set_input_offset(f.transpose(0, 2).reshape({f.size(2), -1}).mean(1).to(vae->input_offset.device()));
+  }
 }
 
 // Paper symbols for pictures and plots.
@@ -298,7 +315,9 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   Rng val_rng(derive_seed(x.seed, 200));  // the same held-out sequences for every pair
   const MultiViewBatch val = to_batch(val_loader.sample(static_cast<int>(x.eval.batch), static_cast<int>(x.eval.length), val_rng));
 
-  MultiViewLearner learner(make_model(x, 2, train->num_actions()), x.learner, views);
+  MultiViewModel model = make_model(x, 2, train->num_actions());
+  if (x.center_inputs) center_inputs(model, loader, x.seed);
+  MultiViewLearner learner(model, x.learner, views);
   const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
   if (!latest.empty()) {
     CheckpointReader ck(latest, "pong_model");
@@ -422,7 +441,9 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   pong::SequenceLoader loader(train, {"original", partner}, x.corresponding);
   Rng rng(derive_seed(x.seed, 300));
   torch::manual_seed(x.seed);
-  MultiViewLearner learner(make_model(x, 2, train->num_actions()), x.learner, {"original", partner});
+  MultiViewModel model = make_model(x, 2, train->num_actions());
+  if (x.center_inputs) center_inputs(model, loader, x.seed);
+  MultiViewLearner learner(model, x.learner, {"original", partner});
   auto& vae = *learner.model()->view_module(0);
   const double enc = 2.0 * static_cast<double>(conv_vae_macs(vae, false));
   const double dec = 2.0 * static_cast<double>(conv_vae_macs(vae, true));
