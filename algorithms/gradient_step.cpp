@@ -12,6 +12,18 @@ void check_finite(double value) {
                              "): stopping; the last good checkpoint is kept");
 }
 void check_finite(const torch::Tensor& loss) { check_finite(loss.item<double>()); }
+
+// LibTorch 1.13's zero_grad() keeps zero-filled gradients, and Adam steps
+// every parameter whose gradient is defined: a parameter the loss does not
+// reach (the decoders during the multi-view model's latent-space prediction
+// updates) would still move on its old momentum, and a run resumed from a
+// checkpoint (where no gradient is defined yet) would not. Undefined
+// gradients make Adam skip such parameters in both cases.
+void clear_gradients(torch::optim::Optimizer& optimizer) {
+  for (auto& group : optimizer.param_groups())
+    for (auto& p : group.params())
+      if (p.grad().defined()) p.mutable_grad().reset();
+}
 }  // namespace
 
 double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip) {
@@ -46,7 +58,7 @@ double clip_gradients(const std::vector<torch::Tensor>& parameters, GradientClip
 double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
                      const std::vector<torch::Tensor>& parameters, GradientClip clip) {
   check_finite(loss);
-  optimizer.zero_grad();
+  clear_gradients(optimizer);
   loss.backward();
   const double norm = clip_gradients(parameters, clip);
   optimizer.step();
@@ -55,7 +67,7 @@ double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& lo
 
 std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const torch::Tensor& loss) {
   check_finite(loss);
-  for (const auto& part : parts) part.optimizer->zero_grad();
+  for (const auto& part : parts) clear_gradients(*part.optimizer);
   loss.backward();
   std::vector<double> norms;
   for (const auto& part : parts) norms.push_back(clip_gradients(part.parameters, part.clip));

@@ -97,6 +97,12 @@ HerEpisode episode(int e, int64_t T) {
   return ep;
 }
 
+std::string row_text(const ScalarRow& r) {
+  char value[32];
+  std::snprintf(value, sizeof value, "%.17g", r.value);
+  return std::to_string(r.step) + "," + r.tag + "," + value;
+}
+
 }  // namespace
 
 TEST_CASE("ddpg-her: HER relabelling: rewards from compute_reward, future goals from later in the same episode",
@@ -225,7 +231,7 @@ TEST_CASE("ddpg-her: parking runs log success per view, resume exactly, and refu
     const auto before = read_scalars(run + "/scalars.csv");
     for (const auto& r : before) {
       tags.insert(r.tag);
-      expected.push_back(std::to_string(r.step) + "," + r.tag + "," + std::to_string(r.value));
+      expected.push_back(row_text(r));
     }
     for (const char* t : {"eval/success/original", "eval/success/noisy", "eval/success/mean", "eval/return/mean"})
       REQUIRE(tags.count(t) == 1);
@@ -240,22 +246,9 @@ TEST_CASE("ddpg-her: parking runs log success per view, resume exactly, and refu
     resume.resume = dir + "/full";
     REQUIRE(run_policy_learning(resume) == 0);
     const auto after = read_scalars(run + "/scalars.csv");
-    if (m != "mv-pt-ddpg-her") {
-      std::vector<std::string> got;
-      for (const auto& r : after) got.push_back(std::to_string(r.step) + "," + r.tag + "," + std::to_string(r.value));
-      REQUIRE(got == expected);
-      continue;
-    }
-    // The multi-view learner's resume here is close, not bit-exact: L_p of the first iteration after the resume is
-    // identical, its reconstruction updates are not (L_r 0.2%, L_r_kl 5e-6 relative). Saving the frozen reference
-    // with the learner did not change that; cause not found. The same rows, every value within 2%.
-    REQUIRE(after.size() == before.size());
-    for (size_t i = 0; i < after.size(); ++i) {
-      INFO(before[i].step << " " << before[i].tag);
-      REQUIRE(after[i].step == before[i].step);
-      REQUIRE(after[i].tag == before[i].tag);
-      REQUIRE(after[i].value == Approx(before[i].value).epsilon(0.02).margin(1e-6));
-    }
+    std::vector<std::string> got;
+    for (const auto& r : after) got.push_back(row_text(r));
+    REQUIRE(got == expected);  // every value as written (9 significant digits), MV-PT's model losses included
   }
   json bad = c;
   bad["env"] = {{"name", "cartpole"}};

@@ -28,6 +28,26 @@ TEST_CASE("gradient_step: the flat-buffer Adam follows torch's Adam, clipping in
   REQUIRE(flat.steps() == 25);
 }
 
+TEST_CASE("gradient_step: a parameter the loss does not reach stays where it is", "[gradient_step]") {
+  // Adam with zero-filled (not undefined) gradients would move b on its momentum in the second step.
+  const auto a = torch::ones({2}, torch::requires_grad()), b = torch::ones({2}, torch::requires_grad());
+  torch::optim::Adam adam({a, b}, torch::optim::AdamOptions(0.1));
+  gradient_step(adam, (a * a).sum() + (b * b).sum(), {a, b}, GradientClip{});
+  const auto a1 = a.detach().clone(), b1 = b.detach().clone();
+  gradient_step(adam, (a * a).sum(), {a, b}, GradientClip{});
+  REQUIRE_FALSE(torch::equal(a.detach(), a1));
+  REQUIRE(torch::equal(b.detach(), b1));
+  REQUIRE_FALSE(b.grad().defined());
+  // The same through the several-optimiser form.
+  torch::optim::Adam adam_b({b}, torch::optim::AdamOptions(0.1));
+  gradient_step({OptimizerPart{&adam_b, {b}, GradientClip{}}}, (b * b).sum());
+  const auto b2 = b.detach().clone();
+  torch::optim::Adam adam_a({a}, torch::optim::AdamOptions(0.1));
+  gradient_step({OptimizerPart{&adam_a, {a}, GradientClip{}}, OptimizerPart{&adam_b, {b}, GradientClip{}}},
+                (a * a).sum());
+  REQUIRE(torch::equal(b.detach(), b2));
+}
+
 TEST_CASE("gradient_step: a non-finite loss stops with a clear error", "[gradient_step]") {
   auto net = make_net();
   FlatAdam flat(net->parameters(), FlatAdamOptions{});
