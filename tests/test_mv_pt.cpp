@@ -94,6 +94,31 @@ TEST_CASE("mv-pt: interactions count the random rollouts and every PPO step", "[
   REQUIRE(timing["model_updates"] == 3 * (20 + 10));  // three learner iterations of 20 + 10 minibatches
 }
 
+TEST_CASE("mv-pt: the agent's episodes feed the policy view only, or every view with record_all_views",
+          "[mv_pt]") {
+  const EnvConfig env = two_view_cartpole();
+  for (const bool all : {false, true}) {
+    CAPTURE(all);
+    auto t = mvpt(env, {{"random_rollouts", 3},
+                        {"pretrain_iterations", 1},
+                        {"model_iterations", 0},
+                        {"record_all_views", all},
+                        {"ppo", {{"horizon", 128}, {"epochs", 1}}}});
+    const std::string dir = mvrl_test::temp_dir("mvpt_record");
+    ScalarWriter log(dir + "/scalars.csv");
+    t->train_until(1, log);
+    const std::vector<int64_t> before = t->timing()["model_data_transitions"];
+    REQUIRE(before[0] == before[1]);  // 3 random rollouts, every view kept
+    t->train_until(t->interactions() + 128, log);
+    const std::vector<int64_t> after = t->timing()["model_data_transitions"];
+    REQUIRE(after[0] > before[0]);  // the agent's finished episodes
+    if (all)
+      REQUIRE(after[1] == after[0]);
+    else
+      REQUIRE(after[1] == before[1]);
+  }
+}
+
 TEST_CASE("mv-pt: a latent policy trained in one view acts in both on a tiny two-view task", "[mv_pt]") {
   // The model learns one latent state for both views from 20 random
   // rollouts; the (briefly trained) policy then takes nearly the same

@@ -23,6 +23,11 @@ namespace {
 
 struct MvPtConfig : MvPtSettings {
   PpoConfig ppo;
+  // Off (the paper): the agent's episodes hold the policy view only, so the
+  // other views' encoders see nothing but the random rollouts. On (a
+  // diagnostic, not few-shot): every view is recorded during the agent's
+  // rollouts and the model trains on all of them.
+  bool record_all_views = false;
 };
 
 std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
@@ -39,7 +44,12 @@ class MvPtTrainer : public Trainer {
                 probe_->action_space().dim()),
         model_(c.model, probe_->view_spaces(), probe_->action_space()) {
     auto vec = std::make_unique<VecEnv>(
-        [this] { return make_multi_view_env(ctx_.env, ViewSchedule::fixed(static_cast<int>(c_.policy_view))); },
+        [this] {
+          // The policy acts on the policy view either way (infer prefers it).
+          return make_multi_view_env(ctx_.env, c_.record_all_views
+                                                   ? ViewSchedule::all()
+                                                   : ViewSchedule::fixed(static_cast<int>(c_.policy_view)));
+        },
         static_cast<int>(c.ppo.num_envs), ctx.env.threads);
     recorder_ = std::make_unique<EpisodeRecorder>(vec->num_envs(), vec->num_views());
     auto adapter = ObservationAdapter::function(
@@ -83,7 +93,10 @@ class MvPtTrainer : public Trainer {
 
   json timing() const override {
     const double policy_s = agent_->rollout_seconds() + agent_->update_seconds();
+    std::vector<int64_t> data;  // transitions the model can train on, per view
+    for (int64_t v = 0; v < buffer_.num_views(); ++v) data.push_back(buffer_.transitions(v));
     return {{"random_rollout_s", random_seconds_},
+            {"model_data_transitions", data},
             {"rollout_s", agent_->rollout_seconds()},
             {"policy_update_s", agent_->update_seconds()},
             {"model_update_s", model_seconds_},
@@ -163,6 +176,7 @@ std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerC
   auto ppo = section.object_or_empty("ppo");
   c.ppo = read_ppo_config(ppo);
   ppo.finish();
+  c.record_all_views = section.boolean("record_all_views", c.record_all_views);
   section.finish();
   return std::make_unique<MvPtTrainer>(c, ctx);
 }
