@@ -158,12 +158,12 @@ MultiViewModel make_model(const Config& x, int64_t views, int64_t num_actions) {
   return m;
 }
 
-// Each view's mean pixel over a fixed sample of training windows, as its
-// encoder's input offset (its own random stream: the training draws are the
-// same with or without it).
-void center_inputs(MultiViewModel& model, const pong::SequenceLoader& loader, uint64_t seed) {
-  Rng rng(derive_seed(seed, 500));
-  const auto sample = loader.sample(64, 10, rng);
+// Each view's mean pixel over 64 fixed training windows of the learner's
+// length, as its encoder's input offset (its own random stream: the training
+// draws are the same with or without it).
+void center_inputs(MultiViewModel& model, const pong::SequenceLoader& loader, const Config& x) {
+  Rng rng(derive_seed(x.seed, 500));
+  const auto sample = loader.sample(64, static_cast<int>(x.learner.length), rng);
   for (int64_t v = 0; v < model->num_views(); ++v) {
     auto* vae = dynamic_cast<ConvVAEImpl*>(model->view_module(v).get());
     if (!vae) continue;
@@ -316,7 +316,7 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   const MultiViewBatch val = to_batch(val_loader.sample(static_cast<int>(x.eval.batch), static_cast<int>(x.eval.length), val_rng));
 
   MultiViewModel model = make_model(x, 2, train->num_actions());
-  if (x.center_inputs) center_inputs(model, loader, x.seed);
+  if (x.center_inputs) center_inputs(model, loader, x);
   MultiViewLearner learner(model, x.learner, views);
   const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
   if (!latest.empty()) {
@@ -442,7 +442,7 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   Rng rng(derive_seed(x.seed, 300));
   torch::manual_seed(x.seed);
   MultiViewModel model = make_model(x, 2, train->num_actions());
-  if (x.center_inputs) center_inputs(model, loader, x.seed);
+  if (x.center_inputs) center_inputs(model, loader, x);
   MultiViewLearner learner(model, x.learner, {"original", partner});
   auto& vae = *learner.model()->view_module(0);
   const double enc = 2.0 * static_cast<double>(conv_vae_macs(vae, false));
