@@ -119,6 +119,37 @@ TEST_CASE("mv-pt: the agent's episodes feed the policy view only, or every view 
   }
 }
 
+TEST_CASE("mv-pt: target_policy_episodes records whole episodes of the policy in the other view and counts them",
+          "[mv_pt]") {
+  const EnvConfig env = two_view_cartpole();
+  auto t = mvpt(env, {{"random_rollouts", 3},
+                      {"pretrain_iterations", 1},
+                      {"model_iterations", 0},
+                      {"target_policy_episodes", 2},
+                      {"ppo", {{"horizon", 64}, {"epochs", 1}}}});
+  const std::string dir = mvrl_test::temp_dir("mvpt_target_episodes");
+  ScalarWriter log(dir + "/scalars.csv");
+  t->train_until(1, log);
+  const int64_t random = t->interactions();
+  const std::vector<int64_t> before = t->timing()["model_data_transitions"];
+  t->train_until(random + 1, log);  // one PPO iteration, then two target-view episodes
+  const json timing = t->timing();
+  const int64_t target = timing["target_policy_interactions"];
+  REQUIRE(target >= 2 * 8);  // two Cartpole episodes of at least 8 steps
+  REQUIRE(t->interactions() == random + 64 + target);
+  const std::vector<int64_t> after = timing["model_data_transitions"];
+  REQUIRE(after[1] - before[1] == target);  // all of them, in the target view only
+  REQUIRE(after[0] - before[0] <= 64);      // the policy view got the agent's finished episodes only
+  // Resuming restores the count.
+  CheckpointWriter w("mv-pt");
+  t->save(w);
+  w.save(dir + "/ckpt.pt");
+  auto u = mvpt(env, {{"random_rollouts", 3}, {"target_policy_episodes", 2}, {"ppo", {{"horizon", 64}}}});
+  CheckpointReader r(dir + "/ckpt.pt");
+  u->load(r);
+  REQUIRE(u->timing()["target_policy_interactions"] == target);
+}
+
 TEST_CASE("mv-pt: a latent policy trained in one view acts in both on a tiny two-view task", "[mv_pt]") {
   // The model learns one latent state for both views from 20 random
   // rollouts; the (briefly trained) policy then takes nearly the same
@@ -165,4 +196,40 @@ TEST_CASE("mv-pt: a latent policy trained in one view acts in both on a tiny two
   // And it runs as a test policy in the untrained view.
   const EvalResult r = evaluate(pi, env, ViewSchedule::fixed(1), 2, 5, 2);
   REQUIRE(r.returns.size() == 2);
+}
+
+TEST_CASE("mv-mb: imagined rollouts feed back the means or sample as in the paper algorithm 1", "[mv_pt]") {
+  torch::manual_seed(0);
+  const std::vector<Space> spaces{Space::box({4}, -kInf, kInf), Space::box({6}, -kInf, kInf)};
+  LatentModel m(LatentModelOptions{}, spaces, Space::discrete(2));
+  const int64_t P = 4000;
+  const torch::Tensor z = m.infer(0, torch::randn({1, 4})).expand({P, m.latent_dim()}).contiguous();
+  const torch::Tensor a = torch::ones({P}, torch::kInt64);
+  LatentDynamics mean(m, 0, Imagination::mean), latent(m, 0, Imagination::sample_latent),
+      full(m, 0, Imagination::sample);
+  const torch::Tensor s0 = mean.pack(z, m.model()->memory->initial_state(P));
+
+  const torch::Tensor s_mean = mean.step(s0, a);
+  REQUIRE(s_mean.equal(mean.step(s0, a)));
+  REQUIRE(torch::allclose(s_mean, s_mean[0].expand_as(s_mean)));  // one input, one prediction
+  const torch::Tensor o_mean = mean.observation(s_mean);
+  REQUIRE(o_mean.equal(mean.observation(s_mean)));
+
+  // Sampled latents spread around the predicted mean; the memory part is the same.
+  const int64_t K = m.latent_dim();
+  const torch::Tensor s_draw = latent.step(s0, a);
+  REQUIRE_FALSE(torch::allclose(s_draw.narrow(1, 0, K), s_mean.narrow(1, 0, K)));
+  REQUIRE(s_draw.narrow(1, K, s_draw.size(1) - K).equal(s_mean.narrow(1, K, s_mean.size(1) - K)));
+  REQUIRE(torch::allclose(s_draw.narrow(1, 0, K).mean(0), s_mean[0].narrow(0, 0, K), 0.0, 0.1));
+  REQUIRE(latent.observation(s_mean).equal(o_mean));  // the decoded mean
+
+  // Sampled observations: the decoder's unit variance in model space, i.e.
+  // decoder_std in raw units before any scaling is set.
+  const torch::Tensor o_draw = full.observation(s_mean);
+  REQUIRE(torch::allclose(o_draw.mean(0), o_mean[0], 0.0, 0.02));
+  const torch::Tensor sd = o_draw.std(0);
+  REQUIRE(sd.min().item<double>() > 0.9 * LatentModelOptions{}.decoder_std);
+  REQUIRE(sd.max().item<double>() < 1.1 * LatentModelOptions{}.decoder_std);
+  REQUIRE(imagination_from_name("sample") == Imagination::sample);
+  REQUIRE_THROWS_WITH(imagination_from_name("samples"), Catch::Contains("samples"));
 }

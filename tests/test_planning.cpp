@@ -108,6 +108,41 @@ TEST_CASE("planning: CEM and hill climbing reach a continuous optimum, random sh
   }
 }
 
+namespace {
+
+// One step from 0: action 0 moves to +1 for sure; action 1 to N(-0.5, 5^2).
+// The reward is where the point lands, so action 0 is better in expectation
+// and action 1 in its luckiest single draws.
+class GambleModel : public DynamicsModel {
+ public:
+  torch::Tensor step(const torch::Tensor& state, const torch::Tensor& action) override {
+    const torch::Tensor gamble = (action == 1).to(torch::kFloat32).unsqueeze(1);
+    const torch::Tensor noise = -0.5 + 5.0 * torch::randn_like(state);
+    return state + (1 - gamble) * 1.0 + gamble * noise;
+  }
+  torch::Tensor observation(const torch::Tensor& state) override { return state; }
+};
+
+}  // namespace
+
+TEST_CASE("planning: particles average a stochastic model's rollouts", "[planning]") {
+  torch::manual_seed(0);
+  GambleModel model;
+  TaskModel land;
+  land.reward = [](const torch::Tensor& obs, const torch::Tensor&) { return obs.select(1, 0); };
+  const json one = {{"type", "random_shooting"}, {"horizon", 1}, {"population", 200}};
+  json many = one;
+  many["particles"] = 2000;
+  // One draw per candidate: the best-looking candidate is a lucky gamble.
+  const Plan lucky = planner(one, Space::discrete(2))->plan(model, torch::zeros({1}), land);
+  REQUIRE(lucky.actions[0].item<int64_t>() == 1);
+  REQUIRE(lucky.predicted_return > 1.0);
+  // 2000 draws each: the expected returns, 1 and -0.5 +- 0.11.
+  const Plan safe = planner(many, Space::discrete(2))->plan(model, torch::zeros({1}), land);
+  REQUIRE(safe.actions[0].item<int64_t>() == 0);
+  REQUIRE(safe.predicted_return == Approx(1.0));
+}
+
 TEST_CASE("planning: a sequence earns nothing after a predicted termination", "[planning]") {
   PointModel model(true);
   TaskModel t;

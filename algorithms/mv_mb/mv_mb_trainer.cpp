@@ -31,6 +31,7 @@ struct MvMbConfig {
   // single observation is the full state.
   std::string plan_memory = "episode";
   std::string task_reward = "task";  // what the planner scores: the env's reward or a dense surrogate
+  std::string imagination = "mean";  // how planned rollouts advance (latent_dynamics.h)
   LatentModelOptions model;
   json planner = json::object();
 };
@@ -39,7 +40,7 @@ struct MvMbConfig {
 class MpcPolicy : public Policy {
  public:
   MpcPolicy(LatentModel& model, const MvMbConfig& c, const Space& action_space, TaskModel task)
-      : model_(model), dynamics_(model, c.task_view), c_(c), space_(action_space), task_(std::move(task)) {}
+      : model_(model), dynamics_(model, c.task_view, imagination_from_name(c.imagination)), c_(c), space_(action_space), task_(std::move(task)) {}
 
   torch::Tensor act(const VecObs& obs, bool /*deterministic*/) override {
     torch::NoGradGuard no_grad;
@@ -248,6 +249,7 @@ std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerC
   c.diagnostic_horizon = section.integer("diagnostic_horizon", c.diagnostic_horizon, Range::closed(0, 1000));
   c.plan_memory = section.string("plan_memory", c.plan_memory, {"episode", "reset"});
   c.task_reward = section.string("task_reward", c.task_reward, task_reward_names());
+  c.imagination = section.string("imagination", c.imagination, imagination_names());
   auto model = section.object_or_empty("model");
   c.model = read_latent_model_options(model);
   model.finish();

@@ -8,6 +8,11 @@
 //      training on them after every PPO iteration.
 //   4. In any other view the same policy acts on s_t inferred by that view's
 //      encoder (the adapter picks the encoder by the scheduled view).
+//   Optional, not in the paper (`target_policy_episodes` K > 0): after each
+//   PPO iteration the policy also runs K episodes in every other view, and
+//   those views' frames join the data, so the target encoders see states
+//   near the policy's (with 100 random rollouts only they do not, and the
+//   transfer fails on Hopper).
 // interactions() counts every env step: random rollouts and PPO's.
 #include <chrono>
 
@@ -28,6 +33,7 @@ struct MvPtConfig : MvPtSettings {
   // diagnostic, not few-shot): every view is recorded during the agent's
   // rollouts and the model trains on all of them.
   bool record_all_views = false;
+  int64_t target_policy_episodes = 0;  // per other view and PPO iteration (0: the paper)
 };
 
 std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
@@ -60,6 +66,11 @@ class MvPtTrainer : public Trainer {
     agent_->set_step_observer([this](const VecObs& obs, const torch::Tensor& a, const VecStep& s) {
       for (Episode& e : recorder_->observe(obs, a, s)) buffer_.add(std::move(e));
     });
+    if (c.target_policy_episodes > 0)
+      for (int v = 0; v < probe_->num_views(); ++v)
+        if (v != c.policy_view)
+          target_envs_.push_back(std::make_unique<VecEnv>(
+              [this, v] { return make_multi_view_env(ctx_.env, ViewSchedule::fixed(v)); }, 1, 1));
   }
 
   int64_t interactions() const override { return interactions_; }
@@ -83,6 +94,7 @@ class MvPtTrainer : public Trainer {
       training_ = true;
       interactions_ += agent_->iterate(log, interactions_);
       training_ = false;
+      if (!target_envs_.empty()) interactions_ += record_target_episodes(log);
       const auto t0 = clock::now();
       log_model(log, model_.fit(buffer_, c_.model_iterations));
       model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
@@ -103,6 +115,7 @@ class MvPtTrainer : public Trainer {
             {"policy_updates", agent_->updates()},
             {"model_updates", model_.updates()},
             {"random_interactions", random_steps_},
+            {"target_policy_interactions", target_steps_},
             {"policy_seconds_per_update", agent_->updates() ? agent_->update_seconds() / agent_->updates() : 0.0},
             {"model_updates_per_s", model_seconds_ > 0 ? model_.updates() / model_seconds_ : 0.0},
             {"interactions_per_s",
@@ -117,6 +130,8 @@ class MvPtTrainer : public Trainer {
     ckpt.add_counter("interactions", interactions_);
     ckpt.add_counter("random_steps", random_steps_);
     ckpt.add_counter("started", started_ ? 1 : 0);
+    ckpt.add_counter("target_calls", target_calls_);
+    ckpt.add_counter("target_steps", target_steps_);
     agent_->save(ckpt, "agent.");
     model_.save(ckpt, "mvm.");
     buffer_.save(ckpt, "data.");
@@ -126,6 +141,9 @@ class MvPtTrainer : public Trainer {
     interactions_ = ckpt.counter("interactions");
     random_steps_ = ckpt.counter("random_steps");
     started_ = ckpt.counter("started") != 0;
+    // Checkpoints from before target_policy_episodes have neither counter.
+    target_calls_ = ckpt.has("counter.target_calls") ? ckpt.counter("target_calls") : 0;
+    target_steps_ = ckpt.has("counter.target_steps") ? ckpt.counter("target_steps") : 0;
     agent_->load(ckpt, "agent.");
     model_.load(ckpt, "mvm.");
     buffer_.load(ckpt, "data.");
@@ -133,6 +151,32 @@ class MvPtTrainer : public Trainer {
   }
 
  private:
+  // K whole episodes of the current policy in each other view (only that
+  // view observed), into the data; returns their env steps.
+  int64_t record_target_episodes(ScalarWriter& log) {
+    int64_t steps = 0;
+    for (size_t k = 0; k < target_envs_.size(); ++k) {
+      VecEnv& env = *target_envs_[k];
+      EpisodeRecorder recorder(env.num_envs(), env.num_views());
+      VecObs obs = env.reset(derive_seed(ctx_.seed, 1000 + static_cast<uint64_t>(target_calls_) * 64 + k));
+      int64_t episodes = 0;
+      while (episodes < c_.target_policy_episodes) {
+        const torch::Tensor a = agent_->policy().act(obs, false);
+        VecStep s = env.step(a);
+        ++steps;
+        for (Episode& e : recorder.observe(obs, a, s)) {
+          buffer_.add(std::move(e));
+          ++episodes;
+        }
+        obs = std::move(s.obs);
+      }
+    }
+    ++target_calls_;
+    target_steps_ += steps;
+    log.write(interactions_ + steps, "train/target_policy_interactions", static_cast<double>(target_steps_));
+    return steps;
+  }
+
   void log_model(ScalarWriter& log, const ModelStats& stats) {
     for (const auto& [k, v] : stats) log.write(interactions_, "model/" + k, v);
   }
@@ -144,6 +188,8 @@ class MvPtTrainer : public Trainer {
   LatentModel model_;
   std::unique_ptr<EpisodeRecorder> recorder_;
   std::unique_ptr<PpoAgent> agent_;
+  std::vector<std::unique_ptr<VecEnv>> target_envs_;  // one per other view (target_policy_episodes > 0)
+  int64_t target_calls_ = 0, target_steps_ = 0;
   bool started_ = false;
   bool training_ = false;  // inside a PPO iteration (collection and update), not a test episode
   int64_t interactions_ = 0, random_steps_ = 0;
@@ -177,6 +223,7 @@ std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerC
   c.ppo = read_ppo_config(ppo);
   ppo.finish();
   c.record_all_views = section.boolean("record_all_views", c.record_all_views);
+  c.target_policy_episodes = section.integer("target_policy_episodes", c.target_policy_episodes, Range::closed(0, 1000));
   section.finish();
   return std::make_unique<MvPtTrainer>(c, ctx);
 }

@@ -43,6 +43,9 @@ struct PlannerConfig {
   int64_t horizon = 20;
   int64_t population = 200;
   double gamma = 1.0;
+  // Rollouts per candidate, their returns averaged: for stochastic models
+  // (sampled imagination), whose single rollouts make the ranking noisy.
+  int64_t particles = 1;
 };
 
 // What every planner shares: the action space, drawing uniform sequences,
@@ -79,7 +82,10 @@ class SequencePlanner : public Planner {
   // Scores candidates and keeps the best one seen so far.
   torch::Tensor score(DynamicsModel& model, const torch::Tensor& state, const TaskModel& task,
                       const torch::Tensor& candidates) {
-    const torch::Tensor r = rollout_returns(model, state, candidates, task, c_.gamma).to(torch::kCPU);
+    const int64_t K = c_.particles;
+    const torch::Tensor each = K == 1 ? candidates : candidates.repeat_interleave(K, 0);
+    torch::Tensor r = rollout_returns(model, state, each, task, c_.gamma).to(torch::kCPU);
+    if (K > 1) r = r.view({candidates.size(0), K}).mean(1);
     const int64_t i = r.argmax().item<int64_t>();
     const double best = r[i].item<double>();
     if (!best_.actions.defined() || best > best_.predicted_return) best_ = {candidates[i].clone(), best};
@@ -237,6 +243,7 @@ std::unique_ptr<Planner> make_planner(ConfigReader& c, const Space& action_space
   PlannerConfig pc;
   pc.horizon = c.integer("horizon", 20, Range::closed(1, 10000));
   pc.gamma = c.number("gamma", 1.0, Range::open_closed(0, 1));
+  pc.particles = c.integer("particles", 1, Range::closed(1, 10000));
   std::unique_ptr<Planner> p;
   if (type == "random_shooting") {
     pc.population = c.integer("population", 1000, Range::closed(1, 1 << 20));
