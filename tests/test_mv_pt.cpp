@@ -119,35 +119,44 @@ TEST_CASE("mv-pt: the agent's episodes feed the policy view only, or every view 
   }
 }
 
-TEST_CASE("mv-pt: target_policy_episodes records whole episodes of the policy in the other view and counts them",
+TEST_CASE("mv-pt: target_policy_episodes records whole episodes of the policy for the other view and counts them",
           "[mv_pt]") {
   const EnvConfig env = two_view_cartpole();
-  auto t = mvpt(env, {{"random_rollouts", 3},
-                      {"pretrain_iterations", 1},
-                      {"model_iterations", 0},
-                      {"target_policy_episodes", 2},
-                      {"ppo", {{"horizon", 64}, {"epochs", 1}}}});
-  const std::string dir = mvrl_test::temp_dir("mvpt_target_episodes");
-  ScalarWriter log(dir + "/scalars.csv");
-  t->train_until(1, log);
-  const int64_t random = t->interactions();
-  const std::vector<int64_t> before = t->timing()["model_data_transitions"];
-  t->train_until(random + 1, log);  // one PPO iteration, then two target-view episodes
-  const json timing = t->timing();
-  const int64_t target = timing["target_policy_interactions"];
-  REQUIRE(target >= 2 * 8);  // two Cartpole episodes of at least 8 steps
-  REQUIRE(t->interactions() == random + 64 + target);
-  const std::vector<int64_t> after = timing["model_data_transitions"];
-  REQUIRE(after[1] - before[1] == target);  // all of them, in the target view only
-  REQUIRE(after[0] - before[0] <= 64);      // the policy view got the agent's finished episodes only
-  // Resuming restores the count.
-  CheckpointWriter w("mv-pt");
-  t->save(w);
-  w.save(dir + "/ckpt.pt");
-  auto u = mvpt(env, {{"random_rollouts", 3}, {"target_policy_episodes", 2}, {"ppo", {{"horizon", 64}}}});
-  CheckpointReader r(dir + "/ckpt.pt");
-  u->load(r);
-  REQUIRE(u->timing()["target_policy_interactions"] == target);
+  for (const std::string act_in : {"target", "policy"}) {
+    CAPTURE(act_in);
+    auto t = mvpt(env, {{"random_rollouts", 3},
+                        {"pretrain_iterations", 1},
+                        {"model_iterations", 0},
+                        {"target_policy_episodes", 2},
+                        {"target_episodes_act_in", act_in},
+                        {"ppo", {{"horizon", 64}, {"epochs", 1}}}});
+    const std::string dir = mvrl_test::temp_dir("mvpt_target_episodes");
+    ScalarWriter log(dir + "/scalars.csv");
+    t->train_until(1, log);
+    const int64_t random = t->interactions();
+    const std::vector<int64_t> before = t->timing()["model_data_transitions"];
+    t->train_until(random + 1, log);  // one PPO iteration, then two episodes for the other view
+    const json timing = t->timing();
+    const int64_t target = timing["target_policy_interactions"];
+    REQUIRE(target >= 2 * 8);  // two Cartpole episodes of at least 8 steps
+    REQUIRE(t->interactions() == random + 64 + target);
+    const std::vector<int64_t> after = timing["model_data_transitions"];
+    REQUIRE(after[1] - before[1] == target);  // all of them reach the other view
+    // The policy view: the agent's finished episodes, plus the recorded ones
+    // where the policy acted in it.
+    if (act_in == "target")
+      REQUIRE(after[0] - before[0] <= 64);
+    else
+      REQUIRE(after[0] - before[0] >= target);
+    // Resuming restores the count.
+    CheckpointWriter w("mv-pt");
+    t->save(w);
+    w.save(dir + "/ckpt.pt");
+    auto u = mvpt(env, {{"random_rollouts", 3}, {"target_policy_episodes", 2}, {"ppo", {{"horizon", 64}}}});
+    CheckpointReader r(dir + "/ckpt.pt");
+    u->load(r);
+    REQUIRE(u->timing()["target_policy_interactions"] == target);
+  }
 }
 
 TEST_CASE("mv-pt: a latent policy trained in one view acts in both on a tiny two-view task", "[mv_pt]") {

@@ -9,10 +9,12 @@
 //   4. In any other view the same policy acts on s_t inferred by that view's
 //      encoder (the adapter picks the encoder by the scheduled view).
 //   Optional, not in the paper (`target_policy_episodes` K > 0): after each
-//   PPO iteration the policy also runs K episodes in every other view, and
-//   those views' frames join the data, so the target encoders see states
+//   PPO iteration the policy also runs K episodes for every other view and
+//   that view's frames join the data, so the target encoders see states
 //   near the policy's (with 100 random rollouts only they do not, and the
-//   transfer fails on Hopper).
+//   transfer fails on Hopper). `target_episodes_act_in` "target": the
+//   policy acts in that view; "policy": it acts in the policy view while
+//   the other view is recorded alongside.
 // interactions() counts every env step: random rollouts and PPO's.
 #include <chrono>
 
@@ -34,6 +36,7 @@ struct MvPtConfig : MvPtSettings {
   // rollouts and the model trains on all of them.
   bool record_all_views = false;
   int64_t target_policy_episodes = 0;  // per other view and PPO iteration (0: the paper)
+  std::string target_episodes_act_in = "target";  // or "policy"
 };
 
 std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
@@ -70,7 +73,11 @@ class MvPtTrainer : public Trainer {
       for (int v = 0; v < probe_->num_views(); ++v)
         if (v != c.policy_view)
           target_envs_.push_back(std::make_unique<VecEnv>(
-              [this, v] { return make_multi_view_env(ctx_.env, ViewSchedule::fixed(v)); }, 1, 1));
+              [this, v] {
+                return make_multi_view_env(ctx_.env, c_.target_episodes_act_in == "target" ? ViewSchedule::fixed(v)
+                                                                                           : ViewSchedule::all());
+              },
+              1, 1));
   }
 
   int64_t interactions() const override { return interactions_; }
@@ -151,8 +158,9 @@ class MvPtTrainer : public Trainer {
   }
 
  private:
-  // K whole episodes of the current policy in each other view (only that
-  // view observed), into the data; returns their env steps.
+  // K whole episodes of the current policy for each other view (only that
+  // view observed, or every view with the policy acting in its own), into
+  // the data; returns their env steps.
   int64_t record_target_episodes(ScalarWriter& log) {
     int64_t steps = 0;
     for (size_t k = 0; k < target_envs_.size(); ++k) {
@@ -224,6 +232,7 @@ std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerC
   ppo.finish();
   c.record_all_views = section.boolean("record_all_views", c.record_all_views);
   c.target_policy_episodes = section.integer("target_policy_episodes", c.target_policy_episodes, Range::closed(0, 1000));
+  c.target_episodes_act_in = section.string("target_episodes_act_in", c.target_episodes_act_in, {"target", "policy"});
   section.finish();
   return std::make_unique<MvPtTrainer>(c, ctx);
 }
