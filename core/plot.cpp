@@ -192,6 +192,8 @@ std::string plot_runs(const std::vector<std::string>& paths, const PlotOptions& 
       for (int i = 0; i < pts; ++i) {
         double x = pts == 1 ? lo : lo + (hi - lo) * i / (pts - 1);
         if (opt.logx && pts > 1) x = std::exp(std::log(lo) + (std::log(hi) - std::log(lo)) * i / (pts - 1));
+        // exp(log(hi)) can round past hi, and the last point would be dropped.
+        if (i == pts - 1) x = hi;
         double sum = 0, mn = INFINITY, mx = -INFINITY;
         int k = 0;
         for (const auto& s : series) {

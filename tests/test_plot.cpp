@@ -57,3 +57,26 @@ TEST_CASE("plot: renders a PNG when gnuplot is installed", "[plot]") {
   REQUIRE(lo == Approx(0.0));
   REQUIRE(hi == Approx(1.0));
 }
+
+TEST_CASE("plot: a log-x curve keeps its last point", "[plot]") {
+  const std::string root = mvrl_test::temp_dir("plot_logx");
+  {
+    RunDir run(root + "/a/seed_0");
+    write_json_atomic(run.config_file(), {{"label", "a"}, {"seed", 0}});
+    ScalarWriter w(run.scalars_file());
+    for (const int64_t step : {0, 16384, 32768, 98304, 196608}) w.write(step, "eval/return/mean", step / 1000.0);
+  }
+  PlotOptions opt;
+  opt.tag_prefixes = {"eval/"};
+  opt.logx = true;
+  opt.output = root + "/curves.png";
+  plot_runs({root + "/a"}, opt);  // the data file is written with or without gnuplot
+  std::ifstream data(root + "/curves_data/t0_g0.dat");
+  double x = 0, mean = 0, lo, hi, last_x = 0, last_mean = 0;
+  while (data >> x >> mean >> lo >> hi) {
+    last_x = x;
+    last_mean = mean;
+  }
+  REQUIRE(last_x == 196608);
+  REQUIRE(last_mean == Approx(196.608));
+}
