@@ -159,6 +159,26 @@ TEST_CASE("mv-pt: target_policy_episodes records whole episodes of the policy fo
   }
 }
 
+TEST_CASE("mv-pt: freeze_model_at stops the model's training and the target episodes", "[mv_pt]") {
+  const EnvConfig env = two_view_cartpole();
+  auto t = mvpt(env, {{"random_rollouts", 3},
+                      {"pretrain_iterations", 1},
+                      {"model_iterations", 1},
+                      {"target_policy_episodes", 1},
+                      {"freeze_model_at", 1},
+                      {"ppo", {{"horizon", 64}, {"epochs", 1}}}});
+  const std::string dir = mvrl_test::temp_dir("mvpt_freeze");
+  ScalarWriter log(dir + "/scalars.csv");
+  t->train_until(1, log);  // random rollouts and pretraining: past the freeze point already
+  const int64_t updates = t->timing()["model_updates"];
+  REQUIRE(updates == 20 + 10);
+  t->train_until(t->interactions() + 128, log);  // two PPO iterations
+  const json timing = t->timing();
+  REQUIRE(timing["policy_updates"] == 2);
+  REQUIRE(timing["model_updates"] == updates);
+  REQUIRE(timing["target_policy_interactions"] == 0);
+}
+
 TEST_CASE("mv-pt: a latent policy trained in one view acts in both on a tiny two-view task", "[mv_pt]") {
   // The model learns one latent state for both views from 20 random
   // rollouts; the (briefly trained) policy then takes nearly the same

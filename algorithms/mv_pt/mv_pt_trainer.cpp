@@ -37,6 +37,10 @@ struct MvPtConfig : MvPtSettings {
   bool record_all_views = false;
   int64_t target_policy_episodes = 0;  // per other view and PPO iteration (0: the paper)
   std::string target_episodes_act_in = "target";  // or "policy"
+  // Not in the paper (0 = never): from this many interactions on the model
+  // stops training (and no target episodes are recorded), so the latent
+  // the policy reads stops moving under it.
+  int64_t freeze_model_at = 0;
 };
 
 std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
@@ -101,6 +105,7 @@ class MvPtTrainer : public Trainer {
       training_ = true;
       interactions_ += agent_->iterate(log, interactions_);
       training_ = false;
+      if (c_.freeze_model_at > 0 && interactions_ >= c_.freeze_model_at) continue;
       if (!target_envs_.empty()) interactions_ += record_target_episodes(log);
       const auto t0 = clock::now();
       log_model(log, model_.fit(buffer_, c_.model_iterations));
@@ -233,6 +238,7 @@ std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerC
   c.record_all_views = section.boolean("record_all_views", c.record_all_views);
   c.target_policy_episodes = section.integer("target_policy_episodes", c.target_policy_episodes, Range::closed(0, 1000));
   c.target_episodes_act_in = section.string("target_episodes_act_in", c.target_episodes_act_in, {"target", "policy"});
+  c.freeze_model_at = section.integer("freeze_model_at", c.freeze_model_at, Range::at_least(0));
   section.finish();
   return std::make_unique<MvPtTrainer>(c, ctx);
 }
