@@ -1,6 +1,8 @@
 // MV-PT and MV-MB pieces: the latent policy's choice of encoder per view,
 // the episode buffer, interaction counting (random rollouts included), and
 // a tiny two-view task on which the policy acts in both views.
+#include <algorithm>
+
 #include "algorithms/evaluation.h"
 #include "algorithms/mv_mb/latent_dynamics.h"
 #include "algorithms/mv_pt/latent_model.h"
@@ -177,6 +179,37 @@ TEST_CASE("mv-pt: freeze_model_at stops the model's training and the target epis
   REQUIRE(timing["policy_updates"] == 2);
   REQUIRE(timing["model_updates"] == updates);
   REQUIRE(timing["target_policy_interactions"] == 0);
+}
+
+TEST_CASE("mv-pt: align_after_freeze keeps recording target episodes and aligns only the target encoders",
+          "[mv_pt]") {
+  const EnvConfig env = two_view_cartpole();
+  json section = {{"random_rollouts", 3},
+                  {"pretrain_iterations", 1},
+                  {"model_iterations", 1},
+                  {"target_policy_episodes", 1},
+                  {"target_episodes_act_in", "policy"},
+                  {"freeze_model_at", 1},
+                  {"align_after_freeze", true},
+                  {"ppo", {{"horizon", 64}, {"epochs", 1}}}};
+  section["model"] = {{"learner", {{"length", 6}, {"batch", 16}}}, {"correspondence_updates", 5}};
+  ConfigReader r(section, "mv-pt");
+  auto t = make_trainer("mv-pt", r, TrainerContext{env, 0, 10000});
+  const std::string dir = mvrl_test::temp_dir("mvpt_align_after_freeze");
+  ScalarWriter log(dir + "/scalars.csv");
+  t->train_until(1, log);
+  const int64_t updates = t->timing()["model_updates"];
+  t->train_until(t->interactions() + 64, log);
+  const json timing = t->timing();
+  REQUIRE(timing["model_updates"] == updates);          // the learner stays frozen
+  REQUIRE(timing["target_policy_interactions"] > 0);    // target data still comes in
+  const auto rows = read_scalars(dir + "/scalars.csv");
+  REQUIRE(std::any_of(rows.begin(), rows.end(), [](const ScalarRow& row) { return row.tag == "model/L_c"; }));
+
+  json bad = section;
+  bad["freeze_model_at"] = 0;
+  ConfigReader rb(bad, "mv-pt");
+  REQUIRE_THROWS_WITH(make_trainer("mv-pt", rb, TrainerContext{env, 0, 10000}), Catch::Contains("align_after_freeze"));
 }
 
 TEST_CASE("mv-pt: a latent policy trained in one view acts in both on a tiny two-view task", "[mv_pt]") {

@@ -111,20 +111,29 @@ ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
   };
   for (int64_t i = 0; i < iterations; ++i) {
     for (const auto& [k, v] : learner_->iteration(source)) mean[k] += v / static_cast<double>(iterations);
-    for (int64_t u = 0; u < options_.correspondence_updates && correspondence_; ++u) {
-      torch::Tensor loss = torch::zeros({});
-      for (int64_t v = 1; v < num_views(); ++v) {
-        auto [x0, xv] = buffer.sample_corresponding(options_.learner.batch * options_.learner.length, 0, v);
-        if (!x0.defined()) continue;
-        const torch::Tensor mu = model_->encode(v, scale(v, xv)).mean;
-        loss = loss + (mu - infer(0, x0)).pow(2).sum(-1).mean();
-      }
-      if (!loss.requires_grad()) break;
-      mean["L_c"] += loss.item<double>() / static_cast<double>(iterations * options_.correspondence_updates);
-      gradient_step(*correspondence_, loss, correspondence_params_, GradientClip{});
-    }
+    const CorrespondenceStats c = correspond(buffer, options_.correspondence_updates);
+    if (c.updates > 0) mean["L_c"] += c.loss / static_cast<double>(iterations);
   }
   return mean;
+}
+
+LatentModel::CorrespondenceStats LatentModel::correspond(const EpisodeBuffer& buffer, int64_t updates) {
+  double total = 0;
+  int64_t done = 0;
+  for (int64_t u = 0; u < updates && correspondence_; ++u) {
+    torch::Tensor loss = torch::zeros({});
+    for (int64_t v = 1; v < num_views(); ++v) {
+      auto [x0, xv] = buffer.sample_corresponding(options_.learner.batch * options_.learner.length, 0, v);
+      if (!x0.defined()) continue;
+      const torch::Tensor mu = model_->encode(v, scale(v, xv)).mean;
+      loss = loss + (mu - infer(0, x0)).pow(2).sum(-1).mean();
+    }
+    if (!loss.requires_grad()) break;
+    total += loss.item<double>();
+    ++done;
+    gradient_step(*correspondence_, loss, correspondence_params_, GradientClip{});
+  }
+  return {done ? total / static_cast<double>(updates) : 0.0, done};
 }
 
 LatentModel::OpenLoopError LatentModel::open_loop_error(const EpisodeBuffer& buffer, int64_t view, int64_t horizon,

@@ -78,6 +78,16 @@ class LatentModel {
   // `iterations` learner iterations on windows from `buffer` (every view
   // needs an episode of at least `length` transitions); their mean stats.
   ModelStats fit(const EpisodeBuffer& buffer, int64_t iterations);
+  // `updates` correspondence steps alone (views 1.. pulled onto view 0's
+  // posterior means on frames observed together; only those views'
+  // encoders move): the loss L_c summed over the steps taken / `updates`,
+  // and the steps taken (0 when correspondence is off or no frames
+  // correspond).
+  struct CorrespondenceStats {
+    double loss;
+    int64_t updates;
+  };
+  CorrespondenceStats correspond(const EpisodeBuffer& buffer, int64_t updates);
   // Open-loop prediction error in `view`'s raw units, the test of a model a
   // planner relies on: s_0 inferred from the first frame of `batch` windows
   // of `horizon` recorded transitions, then the memory rolled on the recorded

@@ -41,6 +41,11 @@ struct MvPtConfig : MvPtSettings {
   // stops training (and no target episodes are recorded), so the latent
   // the policy reads stops moving under it.
   int64_t freeze_model_at = 0;
+  // After the freeze, keep recording target episodes and run the
+  // correspondence steps alone (model_iterations x correspondence_updates
+  // per PPO iteration): the target views' encoders follow the policy's new
+  // states while the latent the policy reads stays put.
+  bool align_after_freeze = false;
 };
 
 std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
@@ -105,8 +110,17 @@ class MvPtTrainer : public Trainer {
       training_ = true;
       interactions_ += agent_->iterate(log, interactions_);
       training_ = false;
-      if (c_.freeze_model_at > 0 && interactions_ >= c_.freeze_model_at) continue;
+      const bool frozen = c_.freeze_model_at > 0 && interactions_ >= c_.freeze_model_at;
+      if (frozen && !c_.align_after_freeze) continue;
       if (!target_envs_.empty()) interactions_ += record_target_episodes(log);
+      if (frozen) {
+        // Only the other views' encoders move, toward the frozen policy view.
+        const auto t0 = clock::now();
+        const auto c = model_.correspond(buffer_, c_.model_iterations * c_.model.correspondence_updates);
+        if (c.updates > 0) log.write(interactions_, "model/L_c", c.loss);
+        model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
+        continue;
+      }
       const auto t0 = clock::now();
       log_model(log, model_.fit(buffer_, c_.model_iterations));
       model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
@@ -239,6 +253,9 @@ std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerC
   c.target_policy_episodes = section.integer("target_policy_episodes", c.target_policy_episodes, Range::closed(0, 1000));
   c.target_episodes_act_in = section.string("target_episodes_act_in", c.target_episodes_act_in, {"target", "policy"});
   c.freeze_model_at = section.integer("freeze_model_at", c.freeze_model_at, Range::at_least(0));
+  c.align_after_freeze = section.boolean("align_after_freeze", c.align_after_freeze);
+  if (c.align_after_freeze && (c.freeze_model_at == 0 || c.model.correspondence_updates == 0))
+    section.fail("align_after_freeze", "needs freeze_model_at > 0 and model.correspondence_updates > 0");
   section.finish();
   return std::make_unique<MvPtTrainer>(c, ctx);
 }
