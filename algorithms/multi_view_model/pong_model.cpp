@@ -149,15 +149,6 @@ std::string dim_tag(const std::string& prefix, int64_t k) {
   return prefix + buf;
 }
 
-MultiViewModel make_model(const Config& x, int64_t views, int64_t num_actions) {
-  MultiViewModel m(MultiViewModelOptions(std::vector<ViewSpec>(static_cast<size_t>(views), ViewSpec::image_view(1)),
-                                         num_actions, /*discrete=*/true)
-                       .latent_dim(x.latent_dim)
-                       .memory_hidden(x.memory_hidden));
-  m->to(runtime_device());
-  return m;
-}
-
 // Each view's mean pixel over 64 fixed training windows of the learner's
 // length, as its encoder's input offset (its own random stream: the training
 // draws are the same with or without it).
@@ -170,6 +161,18 @@ void center_inputs(MultiViewModel& model, const pong::SequenceLoader& loader, co
     const auto& f = sample.frames[static_cast<size_t>(v)];  // [B, L+1, C, 64, 64]
     vae->set_input_offset(f.transpose(0, 2).reshape({f.size(2), -1}).mean(1).to(vae->input_offset.device()));
   }
+}
+
+// The pair's model; with `center_inputs`, each encoder's input offset set
+// from the training data.
+MultiViewModel make_model(const Config& x, int64_t views, int64_t num_actions, const pong::SequenceLoader& loader) {
+  MultiViewModel m(MultiViewModelOptions(std::vector<ViewSpec>(static_cast<size_t>(views), ViewSpec::image_view(1)),
+                                         num_actions, /*discrete=*/true)
+                       .latent_dim(x.latent_dim)
+                       .memory_hidden(x.memory_hidden));
+  m->to(runtime_device());
+  if (x.center_inputs) center_inputs(m, loader, x);
+  return m;
 }
 
 // Paper symbols for pictures and plots.
@@ -315,8 +318,7 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   Rng val_rng(derive_seed(x.seed, 200));  // the same held-out sequences for every pair
   const MultiViewBatch val = to_batch(val_loader.sample(static_cast<int>(x.eval.batch), static_cast<int>(x.eval.length), val_rng));
 
-  MultiViewModel model = make_model(x, 2, train->num_actions());
-  if (x.center_inputs) center_inputs(model, loader, x);
+  MultiViewModel model = make_model(x, 2, train->num_actions(), loader);
   MultiViewLearner learner(model, x.learner, views);
   const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
   if (!latest.empty()) {
@@ -441,8 +443,7 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   pong::SequenceLoader loader(train, {"original", partner}, x.corresponding);
   Rng rng(derive_seed(x.seed, 300));
   torch::manual_seed(x.seed);
-  MultiViewModel model = make_model(x, 2, train->num_actions());
-  if (x.center_inputs) center_inputs(model, loader, x);
+  MultiViewModel model = make_model(x, 2, train->num_actions(), loader);
   MultiViewLearner learner(model, x.learner, {"original", partner});
   auto& vae = *learner.model()->view_module(0);
   const double enc = 2.0 * static_cast<double>(conv_vae_macs(vae, false));
