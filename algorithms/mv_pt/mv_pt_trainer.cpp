@@ -113,16 +113,14 @@ class MvPtTrainer : public Trainer {
       const bool frozen = c_.freeze_model_at > 0 && interactions_ >= c_.freeze_model_at;
       if (frozen && !c_.align_after_freeze) continue;
       if (!target_envs_.empty()) interactions_ += record_target_episodes(log);
+      const auto t0 = clock::now();
       if (frozen) {
         // Only the other views' encoders move, toward the frozen policy view.
-        const auto t0 = clock::now();
         const auto c = model_.correspond(buffer_, c_.model_iterations * c_.model.correspondence_updates);
         if (c.updates > 0) log.write(interactions_, "model/L_c", c.loss);
-        model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
-        continue;
+      } else {
+        log_model(log, model_.fit(buffer_, c_.model_iterations));
       }
-      const auto t0 = clock::now();
-      log_model(log, model_.fit(buffer_, c_.model_iterations));
       model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
     }
   }
