@@ -39,4 +39,9 @@ add_executable(mvrl_tests
 target_link_libraries(mvrl_tests PRIVATE mvrl_catch_main mvrl::algorithms mvrl::envs mvrl::core)
 mvrl_reuse_torch_pch(mvrl_tests)
 target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 300)
+# `-w NoTests`: an entry whose name matches no TEST_CASE (a name holding `;`
+# is split by CMake into such entries) fails instead of passing with
+# "No tests ran". scripts/check_test_count.sh checks the counts agree.
+catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+  EXTRA_ARGS -w NoTests
+  PROPERTIES TIMEOUT 300)

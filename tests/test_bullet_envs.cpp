@@ -159,7 +159,7 @@ TEST_CASE("hopper: joints stay within their limits under random torques", "[hopp
   }
 }
 
-TEST_CASE("hopper: deterministic under a seed; state save/restore; bad actions", "[hopper]") {
+TEST_CASE("hopper: deterministic under a seed, state save/restore, bad actions", "[hopper]") {
   auto run = [](Hopper& env, uint64_t seed, int steps) {
     mvrl::Rng rng(11);
     std::vector<Vec> obs{env.reset(seed)};
@@ -211,7 +211,7 @@ TEST_CASE("racecar: full throttle drives forward at about 0.95 m/s", "[racecar]"
   REQUIRE(std::abs(s2[3]) < 0.05);
 }
 
-TEST_CASE("racecar: positive steering turns left, negative right; discrete actions", "[racecar]") {
+TEST_CASE("racecar: positive steering turns left and negative right, discrete actions", "[racecar]") {
   RacecarOptions o;
   o.ball = std::array<double, 2>{-6.0, 0.0};
   Racecar env(o);
@@ -239,7 +239,7 @@ TEST_CASE("racecar: positive steering turns left, negative right; discrete actio
   MVRL_REQUIRE_THROWS_CONTAINING(env.step(Vec{NAN, 0}), "not finite");
 }
 
-TEST_CASE("racecar: driving at the ball reduces the distance; 21-step episodes", "[racecar]") {
+TEST_CASE("racecar: driving at the ball reduces the distance, 21-step episodes", "[racecar]") {
   Racecar env;
   for (uint64_t seed : {0, 1}) {
     Vec obs = env.reset(seed);

@@ -119,7 +119,7 @@ TEST_CASE("parking: observation features and the weighted p-norm reward on hand-
   }
 }
 
-TEST_CASE("parking: driving into a wall is a crash with the -5 penalty; the 2019 lot has no walls", "[parking]") {
+TEST_CASE("parking: driving into a wall is a crash with the -5 penalty, the 2019 lot has no walls", "[parking]") {
   SECTION("separating-axis test on rectangles") {
     const ParkingBox a{0, 0, 0, 5, 2}, b{4, 0, 0, 5, 2}, c{6, 0, 0, 5, 2};
     REQUIRE(sat_collision(a, b, {0, 0}, {0, 0}).intersecting);
