@@ -20,6 +20,22 @@ void MultiViewModelImpl::reset() {
   memory = register_module("memory", LatentMemory(LatentMemoryOptions(options.latent_dim(), options.action_dim(),
                                                                       options.discrete())
                                                       .hidden(options.memory_hidden())));
+  if (options.filtering_posterior()) {
+    const int64_t k = options.latent_dim();
+    filter = register_module(
+        "filter", Mlp(MlpOptions(2 * k + options.memory_hidden(), options.filter_hidden(), 2 * k).output_gain(0.0)));
+  }
+}
+
+DiagGaussian MultiViewModelImpl::posterior(const DiagGaussian& q_obs, const torch::Tensor& h) const {
+  if (!filtering()) return q_obs;
+  TORCH_CHECK(h.dim() == 2 && h.size(0) == q_obs.mean.size(0) && h.size(1) == options.memory_hidden(),
+              "MultiViewModel::posterior: expected memory states [", q_obs.mean.size(0), ", ",
+              options.memory_hidden(), "], got ", h.sizes());
+  const auto log_std = q_obs.log_std.expand_as(q_obs.mean);
+  const auto delta = filter.ptr()->forward(torch::cat({q_obs.mean, log_std, h}, -1));
+  const int64_t k = options.latent_dim();
+  return DiagGaussian(q_obs.mean + delta.narrow(-1, 0, k), log_std + delta.narrow(-1, k, k));
 }
 
 void MultiViewModelImpl::check_view(int64_t view, const char* what) const {

@@ -11,6 +11,7 @@
 #include <torch/torch.h>
 
 #include "models/latent_memory.h"
+#include "models/mlp.h"
 #include "models/view_model.h"
 
 namespace mvrl {
@@ -36,6 +37,11 @@ struct MultiViewModelOptions {
   TORCH_ARG(bool, discrete);
   TORCH_ARG(int64_t, latent_dim) = 32;     // K
   TORCH_ARG(int64_t, memory_hidden) = 32;  // LSTM units
+  // The paper's q(s_t | H_t): each view's q(s_t | o_t) corrected by the
+  // memory's hidden state (one filter shared by every view, so the latent
+  // stays common). Off: q(s_t | o_t) alone.
+  TORCH_ARG(bool, filtering_posterior) = false;
+  TORCH_ARG(std::vector<int64_t>, filter_hidden) = std::vector<int64_t>{64};
 };
 
 class MultiViewModelImpl : public torch::nn::Cloneable<MultiViewModelImpl> {
@@ -62,10 +68,18 @@ class MultiViewModelImpl : public torch::nn::Cloneable<MultiViewModelImpl> {
   // (discrete) or [B, T, A], feeding each predicted mean back in: [B, T, K]
   // predicted means of s_1..s_T. `state` (zeros if undefined) is advanced.
   torch::Tensor predict(const torch::Tensor& z0, const torch::Tensor& actions, MemoryState& state) const;
+  // The posterior given the history as well: q(s_t | o_t) [B, K] and the
+  // memory's hidden state h_t [B, H] (after s_{t-1}, a_{t-1}; zeros at the
+  // first step) -> q(s_t | o_t, h_t). The filter's output layer starts at
+  // zero, so an untrained filter returns q(s_t | o_t). Without
+  // filtering_posterior: q_obs unchanged.
+  DiagGaussian posterior(const DiagGaussian& q_obs, const torch::Tensor& h) const;
+  bool filtering() const { return options.filtering_posterior(); }
 
   MultiViewModelOptions options;
   torch::nn::ModuleList views{nullptr};
   LatentMemory memory{nullptr};
+  Mlp filter{nullptr};  // [mean, log_std, h] -> corrections of mean and log_std (filtering_posterior)
 
  private:
   void check_view(int64_t view, const char* what) const;

@@ -13,6 +13,7 @@ add_executable(mvrl_tests
   test_cartpole.cpp
   test_config.cpp
   test_ddpg_her.cpp
+  test_elbo.cpp
   test_experiment.cpp
   test_gp.cpp
   test_gradient_step.cpp

@@ -47,6 +47,10 @@ MultiViewLearnerOptions read_learner_options(ConfigReader& c) {
   o.view_clip_norm = c.number("view_clip_norm", o.view_clip_norm, Range::at_least(0));
   o.alignment_weight = c.number("alignment_weight", o.alignment_weight, Range::at_least(0));
   o.align_view0 = c.boolean("align_view0", o.align_view0);
+  o.objective = c.string("objective", "authors", {"authors", "elbo"}) == "elbo"
+                    ? MultiViewLearnerOptions::Objective::kElbo
+                    : MultiViewLearnerOptions::Objective::kAuthors;
+  o.loss.open_loop_horizon = c.integer("open_loop_horizon", o.loss.open_loop_horizon, Range::closed(1, 1000));
   o.loss.free_bits_per_dim = c.number("free_bits_per_dim", o.loss.free_bits_per_dim, Range::at_least(0));
   o.loss.prediction_form =
       c.string("prediction_loss", "latent", {"latent", "pixel"}) == "pixel" ? PredictionLossForm::kPixel
@@ -71,6 +75,9 @@ MultiViewLearner::MultiViewLearner(MultiViewModel model, MultiViewLearnerOptions
   TORCH_CHECK(options_.batch >= 1 && options_.length >= 1, "MultiViewLearner: batch and length must be >= 1");
   memory_parameters_ = model_->memory->parameters();
   view_parameters_ = model_->views->parameters();
+  // The filtering posterior is part of q: it trains with the view models.
+  if (model_->filtering())
+    for (const auto& p : model_->filter->parameters()) view_parameters_.push_back(p);
   memory_optimizer_ = std::make_unique<torch::optim::Adam>(memory_parameters_,
                                                            torch::optim::AdamOptions(options_.memory_lr));
   view_optimizer_ =
@@ -97,10 +104,56 @@ MultiViewBatch MultiViewLearner::to_device(const MultiViewBatch& batch) const {
   MultiViewBatch out;
   for (const auto& f : batch.frames) out.frames.push_back(f.to(device));
   for (const auto& a : batch.actions) out.actions.push_back(a.to(device));
+  for (const auto& f : batch.joint_view0) out.joint_view0.push_back(f.defined() ? f.to(device) : f);
+  for (const auto& f : batch.joint_view) out.joint_view.push_back(f.defined() ? f.to(device) : f);
   return out;
 }
 
+LearnerStats MultiViewLearner::elbo_update(const MultiViewBatch& input) {
+  check_batch(input, "elbo_update");
+  const auto batch = to_device(input);
+  model_->train();
+  LearnerStats stats;
+  torch::Tensor total;
+  const auto ref = reference_->encode(flat_posterior_input(batch.frames[0]));
+  for (int64_t v = 0; v < model_->num_views(); ++v) {
+    const auto e = elbo_loss(*model_, v, batch.frames[v], batch.actions[v], options_.loss);
+    stats["L_elbo/" + names_[v]] = e.total.item<double>();
+    stats["L_elbo_nll/" + names_[v]] = e.nll.item<double>();
+    stats["L_elbo_kl/" + names_[v]] = e.kl.item<double>();
+    const auto loss = with_alignment(batch, v, e.total, DiagGaussian(e.mean, e.log_std), ref, stats);
+    total = total.defined() ? total + loss : loss;
+  }
+  const auto norms = step_memory_and_views(total);
+  stats["grad_norm/elbo_memory"] = norms[0];
+  stats["grad_norm/elbo_views"] = norms[1];
+  return stats;
+}
+
+torch::Tensor MultiViewLearner::with_alignment(const MultiViewBatch& batch, int64_t view, const torch::Tensor& loss,
+                                               const DiagGaussian& posterior, const DiagGaussian& reference,
+                                               LearnerStats& stats) const {
+  if (view == 0 && !options_.align_view0) return loss;
+  const auto h = alignment_term(batch, view, posterior, reference);
+  stats["L_H/" + names_[view]] = h.item<double>();
+  return loss + options_.alignment_weight * h;
+}
+
+std::vector<double> MultiViewLearner::step_memory_and_views(const torch::Tensor& total) {
+  const auto norms = gradient_step(
+      {OptimizerPart{memory_optimizer_.get(), memory_parameters_, GradientClip{0.0, options_.memory_clip_value}},
+       OptimizerPart{view_optimizer_.get(), view_parameters_, GradientClip{options_.view_clip_norm, 0.0}}},
+      total);
+  set_lr(*memory_optimizer_,
+         (memory_lr() - options_.memory_lr_min) * options_.memory_lr_decay + options_.memory_lr_min);
+  return norms;
+}
+
 LearnerStats MultiViewLearner::prediction_update(const MultiViewBatch& input) {
+  if (options_.objective == MultiViewLearnerOptions::Objective::kElbo) {
+    ++prediction_updates_;
+    return elbo_update(input);
+  }
   check_batch(input, "prediction_update");
   const auto batch = to_device(input);
   model_->train();
@@ -111,19 +164,18 @@ LearnerStats MultiViewLearner::prediction_update(const MultiViewBatch& input) {
     stats["L_p/" + names_[v]] = loss.total.item<double>();
     total = total.defined() ? total + loss.total : loss.total;
   }
-  const auto norms = gradient_step(
-      {OptimizerPart{memory_optimizer_.get(), memory_parameters_, GradientClip{0.0, options_.memory_clip_value}},
-       OptimizerPart{view_optimizer_.get(), view_parameters_, GradientClip{options_.view_clip_norm, 0.0}}},
-      total);
+  const auto norms = step_memory_and_views(total);
   stats["grad_norm/prediction_memory"] = norms[0];
   stats["grad_norm/prediction_views"] = norms[1];
   ++prediction_updates_;
-  set_lr(*memory_optimizer_,
-         (memory_lr() - options_.memory_lr_min) * options_.memory_lr_decay + options_.memory_lr_min);
   return stats;
 }
 
 LearnerStats MultiViewLearner::reconstruction_update(const MultiViewBatch& input) {
+  if (options_.objective == MultiViewLearnerOptions::Objective::kElbo) {
+    ++reconstruction_updates_;
+    return elbo_update(input);
+  }
   check_batch(input, "reconstruction_update");
   const auto batch = to_device(input);
   model_->train();
@@ -134,22 +186,31 @@ LearnerStats MultiViewLearner::reconstruction_update(const MultiViewBatch& input
     const auto r = reconstruction_loss(*model_, v, batch.frames[v], options_.loss);
     stats["L_r/" + names_[v]] = r.total.item<double>();
     stats["L_r_kl/" + names_[v]] = r.kl.item<double>();
-    auto loss = r.total;
-    if (v > 0 || options_.align_view0) {
-      const int64_t groups = options_.loss.alignment_means == MultiViewLossOptions::AlignmentMeans::kTimeStep
-                                 ? batch.frames[v].size(1)  // L + 1 frames per sequence
-                                 : 1;
-      const auto h = alignment_loss(DiagGaussian(r.mean, r.log_std), ref, options_.loss.alignment_alpha,
-                                    options_.loss.alignment_beta, groups);
-      stats["L_H/" + names_[v]] = h.item<double>();
-      loss = loss + options_.alignment_weight * h;
-    }
+    const auto loss = with_alignment(batch, v, r.total, DiagGaussian(r.mean, r.log_std), ref, stats);
     total = total.defined() ? total + loss : loss;
   }
   stats["grad_norm/reconstruction_views"] =
       gradient_step(*view_optimizer_, total, view_parameters_, GradientClip{options_.view_clip_norm, 0.0});
   ++reconstruction_updates_;
   return stats;
+}
+
+torch::Tensor MultiViewLearner::alignment_term(const MultiViewBatch& batch, int64_t view,
+                                              const DiagGaussian& posterior, const DiagGaussian& reference) const {
+  const bool joint = view > 0 && batch.has_joint(view);
+  const torch::Tensor& frames = joint ? batch.joint_view[static_cast<size_t>(view)] : batch.frames[view];
+  const int64_t groups = options_.loss.alignment_means == MultiViewLossOptions::AlignmentMeans::kTimeStep
+                             ? frames.size(1)  // L + 1 frames per sequence
+                             : 1;
+  if (!joint) return alignment_loss(posterior, reference, options_.loss.alignment_alpha, options_.loss.alignment_beta,
+                                    groups);
+  TORCH_CHECK(batch.joint_view0.size() > static_cast<size_t>(view) &&
+                  batch.joint_view0[static_cast<size_t>(view)].defined() &&
+                  batch.joint_view0[static_cast<size_t>(view)].sizes().slice(0, 2) == frames.sizes().slice(0, 2),
+              "MultiViewLearner: the joint windows of view ", view, " need view-0 windows of the same [B, L+1]");
+  const auto ref = reference_->encode(flat_posterior_input(batch.joint_view0[static_cast<size_t>(view)]));
+  const auto q = model_->encode(view, flat_posterior_input(frames));
+  return alignment_loss(q, ref, options_.loss.alignment_alpha, options_.loss.alignment_beta, groups);
 }
 
 void MultiViewLearner::refresh_reference() { reference_->refresh(*model_->view_module(0)); }

@@ -14,8 +14,9 @@
 //
 // Corresponding or non-corresponding data is the source's business: the
 // learner only needs one [B, L+1, ...] sequence (and its actions) per view.
-// L_H aligns batch means, so it needs no correspondence; the validation
-// losses L_t and L_pt do (validate() must get a corresponding batch).
+// L_H aligns batch means; it reads the batch's joint windows where the source
+// gives them (corresponding frames), else the main windows. The validation
+// losses L_t and L_pt need a corresponding batch (validate()).
 #pragma once
 
 #include <cstdint>
@@ -39,6 +40,16 @@ namespace mvrl {
 struct MultiViewBatch {
   std::vector<torch::Tensor> frames;
   std::vector<torch::Tensor> actions;
+  // Optional, for L_H on corresponding frames (the paper aligns the
+  // posteriors of corresponding observations): per view v >= 1, windows that
+  // view 0 and view v observed together, [B', L'+1, ...] each (index 0
+  // unused). Where undefined (or absent), L_H reads `frames` of view v
+  // against `frames` of view 0, as the authors' code does; that is only
+  // right when the source's windows already correspond (Pong's loader).
+  std::vector<torch::Tensor> joint_view0, joint_view;
+  bool has_joint(int64_t view) const {
+    return static_cast<int64_t>(joint_view.size()) > view && joint_view[static_cast<size_t>(view)].defined();
+  }
 };
 
 // Draws a fresh minibatch of `batch` sequences of `length` + 1 frames.
@@ -59,6 +70,11 @@ struct MultiViewLearnerOptions {
   // Also align view 0 to its own frozen copy (a brake on drift); the paper
   // aligns the other views to view 0 only.
   bool align_view0 = false;
+  // kAuthors: the authors' split, L_p updates (memory and views) then L_r +
+  // w L_H updates (views). kElbo: the paper's Eq. (ELBO), every minibatch of
+  // the schedule (P fresh, then R reused) one update of memory and views on
+  // sum_v -ELBO_v + w L_H_v (the KL to the memory's prior trains its variance).
+  enum class Objective { kAuthors, kElbo } objective = Objective::kAuthors;
   MultiViewLossOptions loss;
 };
 
@@ -81,6 +97,8 @@ class MultiViewLearner {
   // The steps of an iteration, for callers with their own schedule.
   LearnerStats prediction_update(const MultiViewBatch& batch);
   LearnerStats reconstruction_update(const MultiViewBatch& batch);
+  // objective kElbo: one update of memory and views on the negated ELBO + w L_H.
+  LearnerStats elbo_update(const MultiViewBatch& batch);
   void refresh_reference();
 
   // Validation on a corresponding batch, no gradients: L_t and L_pt for every
@@ -107,6 +125,17 @@ class MultiViewLearner {
 
  private:
   MultiViewBatch to_device(const MultiViewBatch& batch) const;
+  // L_H of `view`: on the batch's joint windows where it has them (posterior
+  // and reference encoded there), else on `posterior` (of the view's frames)
+  // against `reference` (of view 0's frames).
+  torch::Tensor alignment_term(const MultiViewBatch& batch, int64_t view, const DiagGaussian& posterior,
+                               const DiagGaussian& reference) const;
+  // `loss` + w * L_H for views that align (1.., and 0 with align_view0), logging L_H.
+  torch::Tensor with_alignment(const MultiViewBatch& batch, int64_t view, const torch::Tensor& loss,
+                               const DiagGaussian& posterior, const DiagGaussian& reference,
+                               LearnerStats& stats) const;
+  // One step of both optimisers on `total` (their gradient norms), then the memory's lr decay.
+  std::vector<double> step_memory_and_views(const torch::Tensor& total);
   void check_batch(const MultiViewBatch& batch, const char* what) const;
 
   MultiViewModel model_;

@@ -81,9 +81,37 @@ ReconstructionLoss reconstruction_loss(const MultiViewModelImpl& model, int64_t 
   return {nll + kl, nll, kl, q.mean, q.log_std};
 }
 
+namespace {
+
+// Latent-form L_p over depths 1..H of open-loop predictions, averaged.
+PredictionLoss open_loop_latent_loss(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
+                                     const torch::Tensor& actions, const MultiViewLossOptions& options) {
+  const SequencePass pass = sequence_pass(model, view, frames, actions);
+  const auto depths = open_loop_predictions(model, pass, actions, options.open_loop_horizon);
+  const int64_t t_len = frames.size(1);
+  torch::Tensor sum;
+  for (const DiagGaussian& p : depths) {
+    const int64_t n = p.mean.size(1);
+    auto target = pass.post_mean.narrow(1, t_len - n, n);
+    if (options.detach_latent_target) target = target.detach();
+    const auto diff = p.mean - target;
+    const auto d = (diff * diff).sum(-1).mean();
+    sum = sum.defined() ? sum + d : d;
+  }
+  PredictionLoss loss;
+  loss.distance = sum / static_cast<double>(depths.size());
+  loss.total = loss.distance;
+  return loss;
+}
+
+}  // namespace
+
 PredictionLoss prediction_loss(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
                                const torch::Tensor& actions, const MultiViewLossOptions& options) {
   check_sequence(frames, actions, "prediction_loss");
+  TORCH_CHECK(options.open_loop_horizon >= 1, "prediction_loss: open_loop_horizon must be >= 1");
+  if (options.prediction_form == PredictionLossForm::kLatent && options.open_loop_horizon > 1)
+    return open_loop_latent_loss(model, view, frames, actions, options);
   const int64_t length = frames.size(1) - 1;
   const auto q = encode_sequence(model, view, frames);  // [B, L+1, K]
   const auto inputs = reparameterise(DiagGaussian(q.mean.narrow(1, 0, length), q.log_std.narrow(1, 0, length)));
@@ -106,6 +134,87 @@ PredictionLoss prediction_loss(const MultiViewModelImpl& model, int64_t view, co
   const DiagGaussian flat_pred(predicted.mean.reshape({-1, k}), predicted.log_std.reshape({-1, k}));
   loss.kl = free_bits(kl_to_standard_normal(flat_pred), options.free_bits_per_dim * k).mean();
   loss.total = loss.nll + loss.kl;
+  return loss;
+}
+
+SequencePass sequence_pass(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
+                           const torch::Tensor& actions) {
+  check_sequence(frames, actions, "sequence_pass");
+  const int64_t b = frames.size(0), t_len = frames.size(1);
+  const auto q_obs = encode_sequence(model, view, frames);  // [B, T, K]
+  LatentMemoryImpl& memory = *model.memory.ptr();
+  MemoryState state = memory.initial_state(b, frames.device());
+  std::vector<torch::Tensor> means, log_stds, samples, prior_means, prior_log_stds, hs, cs;
+  for (int64_t t = 0; t < t_len; ++t) {
+    if (t > 0) {
+      const DiagGaussian p = memory.step(samples.back(), actions.select(1, t - 1), state);
+      prior_means.push_back(p.mean);
+      prior_log_stds.push_back(p.log_std);
+      hs.push_back(state.h);
+      cs.push_back(state.c);
+    }
+    const DiagGaussian q =
+        model.posterior(DiagGaussian(q_obs.mean.select(1, t), q_obs.log_std.select(1, t)), state.h);
+    means.push_back(q.mean);
+    log_stds.push_back(q.log_std);
+    samples.push_back(reparameterise(q));
+  }
+  return {torch::stack(means, 1),       torch::stack(log_stds, 1),       torch::stack(samples, 1),
+          torch::stack(prior_means, 1), torch::stack(prior_log_stds, 1), torch::stack(hs, 1),
+          torch::stack(cs, 1)};
+}
+
+std::vector<DiagGaussian> open_loop_predictions(const MultiViewModelImpl& model, const SequencePass& pass,
+                                                const torch::Tensor& actions, int64_t horizon) {
+  TORCH_CHECK(horizon >= 1, "open_loop_predictions: horizon must be >= 1, got ", horizon);
+  const int64_t b = pass.prior_mean.size(0), steps = pass.prior_mean.size(1), k = pass.prior_mean.size(2);
+  const int64_t hidden = pass.h.size(2);
+  std::vector<DiagGaussian> out{DiagGaussian(pass.prior_mean, pass.prior_log_std)};
+  torch::Tensor mean = pass.prior_mean, h = pass.h, c = pass.c;
+  LatentMemoryImpl& memory = *model.memory.ptr();
+  for (int64_t d = 2; d <= std::min(horizon, steps); ++d) {
+    // Row j of depth d-1 predicts frame j + d - 1 (0-based); rolled once more
+    // on its own mean and the action taken there, it predicts frame j + d.
+    const int64_t n = steps - d + 1;
+    MemoryState state{h.narrow(1, 0, n).reshape({b * n, hidden}), c.narrow(1, 0, n).reshape({b * n, hidden})};
+    torch::Tensor a = actions.narrow(1, d - 1, n);
+    a = a.dim() == 2 ? a.reshape({b * n}) : a.reshape({b * n, a.size(2)});
+    const DiagGaussian p = memory.step(mean.narrow(1, 0, n).reshape({b * n, k}), a, state);
+    mean = p.mean.view({b, n, k});
+    h = state.h.view({b, n, hidden});
+    c = state.c.view({b, n, hidden});
+    out.emplace_back(mean, p.log_std.reshape({b, n, k}));
+  }
+  return out;
+}
+
+ElboLoss elbo_loss(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
+                   const torch::Tensor& actions, const MultiViewLossOptions& options) {
+  const SequencePass pass = sequence_pass(model, view, frames, actions);
+  ViewModel& vm = model.view_model(view);
+  const int64_t b = frames.size(0), t_len = frames.size(1), k = model.latent_dim();
+  const double floor = options.free_bits_per_dim * static_cast<double>(k);
+  ElboLoss loss;
+  loss.nll = observation_nll(vm.likelihood(), vm.decode(pass.samples.reshape({b * t_len, k})),
+                             flatten_leading(frames, vm.observation_shape(), "elbo_loss"))
+                 .mean();
+  const DiagGaussian first(pass.post_mean.select(1, 0), pass.post_log_std.select(1, 0));
+  const torch::Tensor kl_first = free_bits(kl_to_standard_normal(first), floor);  // [B]
+  const DiagGaussian rest(pass.post_mean.narrow(1, 1, t_len - 1), pass.post_log_std.narrow(1, 1, t_len - 1));
+  const auto depths = open_loop_predictions(model, pass, actions, options.open_loop_horizon);
+  // Depth 1 trains posterior and prior together; deeper depths train the
+  // memory toward the posterior it will be corrected to (detached).
+  torch::Tensor kl = (kl_first.sum() + free_bits(rest.kl(depths[0]), floor).sum()) / static_cast<double>(b * t_len);
+  for (size_t d = 1; d < depths.size(); ++d) {
+    const int64_t n = depths[d].mean.size(1);
+    const DiagGaussian target(pass.post_mean.narrow(1, t_len - n, n).detach(),
+                              pass.post_log_std.narrow(1, t_len - n, n).detach());
+    kl = kl + target.kl(depths[d]).mean();
+  }
+  loss.kl = kl / static_cast<double>(depths.size());
+  loss.total = loss.nll + loss.kl;
+  loss.mean = pass.post_mean.reshape({b * t_len, k});
+  loss.log_std = pass.post_log_std.reshape({b * t_len, k});
   return loss;
 }
 

@@ -49,6 +49,12 @@ struct MultiViewLossOptions {
   // the sequences (the paper's formula; with corresponding views and a small
   // batch this is close to matching each frame's latent).
   enum class AlignmentMeans { kBatch, kTimeStep } alignment_means = AlignmentMeans::kBatch;
+  // Open-loop (overshooting) training over this many steps: besides the
+  // one-step predictions, the memory is rolled d = 2..H steps from every
+  // start on its own predicted means and scored against the (detached)
+  // posterior there; the terms of the depths are averaged (H is capped at a
+  // window's length), so H = 1 is the one-step loss. Latent-form L_p and the ELBO's KL use it.
+  int64_t open_loop_horizon = 1;
 };
 
 struct ReconstructionLoss {
@@ -66,6 +72,41 @@ struct PredictionLoss {
 // L_p of one view; frames [B, L+1, observation shape], actions [B, L] or [B, L, A].
 PredictionLoss prediction_loss(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
                                const torch::Tensor& actions, const MultiViewLossOptions& options);
+
+// ---- The paper's objective, Eq. (ELBO): a sequential VAE ----
+// One view's pass over frames [B, T, ...] and the actions between them
+// [B, T-1, ...]: per frame the posterior (q(s_t | o_t, h_t) with the model's
+// filtering posterior, else q(s_t | o_t)) and a reparameterised draw s_t;
+// the memory, fed s_{t-1} and a_{t-1}, gives the prior p(s_t | h_t) of
+// frames 2..T; `h`, `c` are its states after each of those steps.
+struct SequencePass {
+  torch::Tensor post_mean, post_log_std;    // [B, T, K]
+  torch::Tensor samples;                    // [B, T, K]
+  torch::Tensor prior_mean, prior_log_std;  // [B, T-1, K]
+  torch::Tensor h, c;                       // [B, T-1, hidden]
+};
+SequencePass sequence_pass(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
+                           const torch::Tensor& actions);
+
+// Open-loop predictions from a pass: for depth d = 1..horizon, the memory's
+// prediction of frames d+1..T (1-based) made d steps before, rolling on its
+// own predicted means from the teacher-forced state there. Depth 1 is the
+// pass's prior. Each entry: mean, log_std [B, T-d, K].
+std::vector<DiagGaussian> open_loop_predictions(const MultiViewModelImpl& model, const SequencePass& pass,
+                                                const torch::Tensor& actions, int64_t horizon);
+
+struct ElboLoss {
+  torch::Tensor total;           // nll + kl, the negated ELBO per frame (scalar)
+  torch::Tensor nll, kl;         // per frame; kl includes the open-loop depths when H > 1
+  torch::Tensor mean, log_std;   // the posterior of every frame, [B T, K] (for L_H)
+};
+// -ELBO of one view per frame: E_q[-log p(o_t | s_t)] + KL(q(s_t | H_t) ||
+// p(s_t | h_t)), with p(s_1) = N(0, I); each frame's KL floored at
+// free_bits_per_dim * K nats. With open_loop_horizon H > 1 the KL term is the
+// mean over depths 1..H, the deeper ones against the detached posterior
+// (latent overshooting). Gradients reach the memory's mean and variance.
+ElboLoss elbo_loss(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
+                   const torch::Tensor& actions, const MultiViewLossOptions& options);
 
 // L_H for posteriors over [N, K] batches; `reference` is treated as a constant.
 // groups = 1: one mean over all N rows (the authors). groups = G: the rows are

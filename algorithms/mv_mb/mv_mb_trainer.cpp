@@ -46,7 +46,8 @@ class MpcPolicy : public Policy {
     torch::NoGradGuard no_grad;
     const int64_t n = obs.present.size(0);
     ensure(n);
-    const torch::Tensor z = model_.infer(obs, c_.task_view);
+    // The filtering posterior reads the memory carried through the episode.
+    const torch::Tensor z = model_.infer(obs, c_.task_view, false, memory_.h);
     if (c_.plan_memory == "reset") memory_ = model_.model()->memory->initial_state(n);
     const torch::Tensor states = dynamics_.pack(z, memory_);
     std::vector<torch::Tensor> actions;

@@ -68,13 +68,21 @@ SequenceBatch EpisodeBuffer::sample(int64_t batch, int64_t length) const {
 
 std::pair<torch::Tensor, torch::Tensor> EpisodeBuffer::sample_corresponding(int64_t batch, int64_t a,
                                                                            int64_t b) const {
+  auto [fa, fb] = sample_corresponding_windows(batch, 0, a, b);
+  if (!fa.defined()) return {};
+  return {fa.select(1, 0), fb.select(1, 0)};
+}
+
+std::pair<torch::Tensor, torch::Tensor> EpisodeBuffer::sample_corresponding_windows(int64_t batch, int64_t length,
+                                                                                   int64_t a, int64_t b) const {
   std::vector<int64_t> ids;
   std::vector<double> weights;
   for (size_t i = 0; i < episodes_.size(); ++i) {
     const auto& e = episodes_[i];
-    if (e.frames[static_cast<size_t>(a)].defined() && e.frames[static_cast<size_t>(b)].defined()) {
+    if (e.frames[static_cast<size_t>(a)].defined() && e.frames[static_cast<size_t>(b)].defined() &&
+        e.length() >= length) {
       ids.push_back(static_cast<int64_t>(i));
-      weights.push_back(static_cast<double>(e.length() + 1));
+      weights.push_back(static_cast<double>(e.length() - length + 1));
     }
   }
   if (ids.empty()) return {};
@@ -82,9 +90,9 @@ std::pair<torch::Tensor, torch::Tensor> EpisodeBuffer::sample_corresponding(int6
   std::vector<torch::Tensor> fa, fb;
   for (int64_t k = 0; k < batch; ++k) {
     const auto& e = episodes_[static_cast<size_t>(ids[static_cast<size_t>(pick[k].item<int64_t>())])];
-    const int64_t t = torch::randint(e.length() + 1, {1}, torch::kInt64).item<int64_t>();
-    fa.push_back(e.frames[static_cast<size_t>(a)][t]);
-    fb.push_back(e.frames[static_cast<size_t>(b)][t]);
+    const int64_t t = torch::randint(e.length() - length + 1, {1}, torch::kInt64).item<int64_t>();
+    fa.push_back(e.frames[static_cast<size_t>(a)].slice(0, t, t + length + 1));
+    fb.push_back(e.frames[static_cast<size_t>(b)].slice(0, t, t + length + 1));
   }
   return {torch::stack(fa), torch::stack(fb)};
 }

@@ -4,6 +4,7 @@
 // Minibatches of sequence windows are drawn per view, so views with more
 // data (the policy's view) and views seen only in the random rollouts are
 // both trained; the windows of different views need not correspond.
+// Windows two views observed together are drawn apart (for L_H).
 #pragma once
 
 #include <cstdint>
@@ -44,6 +45,11 @@ class EpisodeBuffer {
   // Frames of views a and b observed at the same steps, [B, d_a] and [B, d_b]
   // (undefined when no episode holds both).
   std::pair<torch::Tensor, torch::Tensor> sample_corresponding(int64_t batch, int64_t a, int64_t b) const;
+  // Windows of `length` transitions that views a and b observed together (the
+  // same episode and steps), [B, L+1, d_a] and [B, L+1, d_b], uniform over
+  // such windows; undefined when no episode holds both views that long.
+  std::pair<torch::Tensor, torch::Tensor> sample_corresponding_windows(int64_t batch, int64_t length, int64_t a,
+                                                                       int64_t b) const;
   // The view with the most transitions (the policy's view in MV-PT).
   int64_t richest_view() const;
   const std::vector<Episode>& episodes() const { return episodes_; }

@@ -15,9 +15,16 @@ LatentModelOptions read_latent_model_options(ConfigReader& c) {
   o.decoder_std = c.number("decoder_std", o.decoder_std, Range::positive());
   o.correspondence_updates = c.integer("correspondence_updates", 0, Range::at_least(0));
   o.correspondence_lr = c.number("correspondence_lr", o.correspondence_lr, Range::positive());
+  o.alignment_frames = c.string("alignment_frames", "corresponding", {"corresponding", "independent"}) ==
+                               "independent"
+                           ? LatentModelOptions::AlignmentFrames::kIndependent
+                           : LatentModelOptions::AlignmentFrames::kCorresponding;
+  o.filtering_posterior = c.boolean("filtering_posterior", o.filtering_posterior);
   auto l = c.object_or_empty("learner");
   o.learner = read_learner_options(l);
   l.finish();
+  if (o.filtering_posterior && o.learner.objective != MultiViewLearnerOptions::Objective::kElbo)
+    c.fail("filtering_posterior", "needs learner.objective \"elbo\" (the authors' losses encode frames one by one)");
   return o;
 }
 
@@ -32,7 +39,8 @@ LatentModel::LatentModel(const LatentModelOptions& options, const std::vector<Sp
   }
   model_ = MultiViewModel(MultiViewModelOptions(specs, action_space.dim(), action_space.is_discrete())
                               .latent_dim(options.latent_dim)
-                              .memory_hidden(options.memory_hidden));
+                              .memory_hidden(options.memory_hidden)
+                              .filtering_posterior(options.filtering_posterior));
   learner_ = std::make_unique<MultiViewLearner>(model_, options.learner);
   for (int64_t v = 1; v < num_views(); ++v)
     for (const auto& p : model_->view_module(v)->parameters()) correspondence_params_.push_back(p);
@@ -65,9 +73,21 @@ torch::Tensor LatentModel::unscale(int64_t view, const torch::Tensor& x) const {
   return x * (std_[v] * options_.decoder_std) + mean_[v];
 }
 
-torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs, bool sample) const {
+namespace {
+
+DiagGaussian rows_of(const DiagGaussian& q, const torch::Tensor& rows) {
+  return DiagGaussian(q.mean.index_select(0, rows), q.log_std.index_select(0, rows));
+}
+
+}  // namespace
+
+torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs, bool sample,
+                                 const torch::Tensor& memory_h) const {
   torch::NoGradGuard no_grad;
-  const DiagGaussian q = model_->encode(view, scale(view, obs.reshape({obs.size(0), -1})));
+  DiagGaussian q = model_->encode(view, scale(view, obs.reshape({obs.size(0), -1})));
+  if (model_->filtering())
+    q = model_->posterior(q, memory_h.defined() ? memory_h
+                                                : torch::zeros({obs.size(0), options_.memory_hidden}, q.mean.options()));
   return sample ? q.sample() : q.mean;
 }
 
@@ -81,17 +101,72 @@ torch::Tensor LatentModel::inferring_view(const VecObs& obs, int64_t preferred) 
   return torch::where(obs.active >= 0, obs.active, all_mode);
 }
 
-torch::Tensor LatentModel::infer(const VecObs& obs, int64_t preferred, bool sample) const {
+DiagGaussian LatentModel::posterior(const VecObs& obs, int64_t preferred, const torch::Tensor& memory_h) const {
+  torch::NoGradGuard no_grad;
   const torch::Tensor which = inferring_view(obs, preferred);
-  const int64_t n = which.size(0);
-  torch::Tensor out = torch::zeros({n, latent_dim()});
+  const int64_t n = which.size(0), k = latent_dim();
+  torch::Tensor mean = torch::zeros({n, k}), log_std = torch::zeros({n, k});
   for (int64_t v = 0; v < num_views(); ++v) {
     const torch::Tensor rows = (which == v).nonzero().reshape({-1});
     if (rows.numel() == 0) continue;
     const torch::Tensor x = obs.views[static_cast<size_t>(v)].reshape({n, -1}).index_select(0, rows);
-    out.index_copy_(0, rows, infer(v, x, sample));
+    DiagGaussian q = model_->encode(v, scale(v, x));
+    if (model_->filtering())
+      q = model_->posterior(q, memory_h.defined() ? memory_h.index_select(0, rows)
+                                                  : torch::zeros({rows.size(0), options_.memory_hidden}));
+    mean.index_copy_(0, rows, q.mean);
+    log_std.index_copy_(0, rows, q.log_std);
   }
-  return out;
+  return DiagGaussian(mean, log_std);
+}
+
+torch::Tensor LatentModel::infer(const VecObs& obs, int64_t preferred, bool sample,
+                                 const torch::Tensor& memory_h) const {
+  const DiagGaussian q = posterior(obs, preferred, memory_h);
+  return sample ? q.sample() : q.mean;
+}
+
+void LatentTracker::ensure(int64_t rows) {
+  if (state_.defined() && state_.h.size(0) == rows) return;
+  state_ = model_.model().ptr()->memory->initial_state(rows);
+  last_ = torch::zeros({rows, model_.latent_dim()});
+}
+
+torch::Tensor LatentTracker::infer(const VecObs& obs, bool sample) {
+  const int64_t n = obs.present.size(0);
+  ensure(n);
+  if (!model_.filtering()) return model_.infer(obs, preferred_, sample);
+  const DiagGaussian q = model_.posterior(obs, preferred_, state_.h);
+  last_ = q.mean;
+  return sample ? q.sample() : q.mean;
+}
+
+void LatentTracker::advance(const torch::Tensor& actions) {
+  if (!model_.filtering()) return;
+  torch::NoGradGuard no_grad;
+  TORCH_CHECK(state_.defined() && actions.size(0) == last_.size(0),
+              "LatentTracker::advance: expected actions for the ", last_.size(0), " rows inferred last");
+  model_.model().ptr()->memory.ptr()->step(last_, actions, state_);
+}
+
+void LatentTracker::restart(const torch::Tensor& starts) {
+  if (!model_.filtering()) return;
+  ensure(starts.size(0));
+  const torch::Tensor keep = (~starts.to(torch::kBool)).to(torch::kFloat32).unsqueeze(1);
+  state_ = {state_.h * keep, state_.c * keep};
+}
+
+void LatentTracker::save(CheckpointWriter& ckpt, const std::string& prefix) const {
+  if (!model_.filtering() || !state_.defined()) return;
+  ckpt.add_tensor(prefix + "h", state_.h);
+  ckpt.add_tensor(prefix + "c", state_.c);
+  ckpt.add_tensor(prefix + "last", last_);
+}
+
+void LatentTracker::load(CheckpointReader& ckpt, const std::string& prefix) {
+  if (!model_.filtering() || !ckpt.has_tensor(prefix + "h")) return;
+  state_ = {ckpt.tensor(prefix + "h"), ckpt.tensor(prefix + "c")};
+  last_ = ckpt.tensor(prefix + "last");
 }
 
 ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
@@ -106,6 +181,16 @@ ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
                                  std::to_string(length) + " transitions or more to train on (lower learner.length)");
       out.frames.push_back(scale(v, f));
       out.actions.push_back(b.actions[static_cast<size_t>(v)]);
+    }
+    if (options_.alignment_frames == LatentModelOptions::AlignmentFrames::kCorresponding) {
+      out.joint_view0.resize(static_cast<size_t>(num_views()));
+      out.joint_view.resize(static_cast<size_t>(num_views()));
+      for (int64_t v = 1; v < num_views(); ++v) {
+        auto [f0, fv] = buffer.sample_corresponding_windows(batch, length, 0, v);
+        if (!f0.defined()) continue;  // no joint data: L_H falls back to the training windows
+        out.joint_view0[static_cast<size_t>(v)] = scale(0, f0);
+        out.joint_view[static_cast<size_t>(v)] = scale(v, fv);
+      }
     }
     return out;
   };

@@ -33,6 +33,9 @@ struct LatentModelOptions {
   int64_t memory_hidden = 64;
   std::vector<int64_t> hidden{64, 64};
   double decoder_std = 0.2;  // in standard deviations of each observation element
+  // The paper's q(s_t | H_t) (MultiViewModelOptions::filtering_posterior);
+  // needs learner.objective "elbo".
+  bool filtering_posterior = false;
   // The learner's "learner" subsection; windows of `length` transitions,
   // so episodes shorter than that train nothing.
   MultiViewLearnerOptions learner;
@@ -42,6 +45,12 @@ struct LatentModelOptions {
   // rollouts see every view at once).
   int64_t correspondence_updates = 0;
   double correspondence_lr = 1e-3;
+  // Which frames L_H aligns: windows view 0 and view v observed together
+  // (kCorresponding, the paper: the posteriors of corresponding
+  // observations), or each view's own training windows (kIndependent, what
+  // mvrl did before: once the agent's data fills the policy view, the two
+  // batch means compare different state distributions).
+  enum class AlignmentFrames { kCorresponding, kIndependent } alignment_frames = AlignmentFrames::kCorresponding;
 };
 
 // Reads a "model" section (every key optional, with a "learner"
@@ -49,6 +58,30 @@ struct LatentModelOptions {
 LatentModelOptions read_latent_model_options(ConfigReader& c);
 
 using ModelStats = LearnerStats;
+
+class LatentModel;
+
+// Filtering inference over running episodes (the model's filtering
+// posterior): per row, the memory state after the previous latent and
+// action. infer() reads it; advance() steps it with the latent just
+// inferred and the action taken; restart() clears the rows whose episode
+// begins. Without a filtering posterior infer() is LatentModel::infer.
+class LatentTracker {
+ public:
+  LatentTracker(const LatentModel& model, int64_t preferred) : model_(model), preferred_(preferred) {}
+  torch::Tensor infer(const VecObs& obs, bool sample);
+  void advance(const torch::Tensor& actions);
+  void restart(const torch::Tensor& starts);  // bool [N]
+  void save(CheckpointWriter& ckpt, const std::string& prefix) const;
+  void load(CheckpointReader& ckpt, const std::string& prefix);
+
+ private:
+  void ensure(int64_t rows);
+  const LatentModel& model_;
+  int64_t preferred_;
+  MemoryState state_;
+  torch::Tensor last_;  // the posterior means infer() returned last, [N, K]
+};
 
 class LatentModel {
  public:
@@ -58,6 +91,7 @@ class LatentModel {
   int64_t latent_dim() const { return options_.latent_dim; }
   int64_t num_views() const { return model_->num_views(); }
   MultiViewModel& model() { return model_; }
+  const MultiViewModel& model() const { return model_; }
 
   // Fixes the per-view scaling from the buffer's data (views without data
   // keep mean 0, std 1). Call once, before the first fit().
@@ -66,12 +100,19 @@ class LatentModel {
   torch::Tensor unscale(int64_t view, const torch::Tensor& x) const;    // model space -> raw
 
   // Posterior mean of s from one view's raw observations [N, d] (no gradients).
-  // With `sample`, a draw from q(s | o) instead of its mean.
-  torch::Tensor infer(int64_t view, const torch::Tensor& obs, bool sample = false) const;
+  // With `sample`, a draw from q(s | o) instead of its mean. With the
+  // filtering posterior, `memory_h` [N, hidden] is the memory's state after
+  // the previous latent and action (undefined: zeros, an episode's start).
+  torch::Tensor infer(int64_t view, const torch::Tensor& obs, bool sample = false,
+                      const torch::Tensor& memory_h = {}) const;
   // Row by row from a VecObs: the scheduled view where one is scheduled
   // (obs.active >= 0); in "all" mode the `preferred` view if present, else
   // the first present view (a failed sensor is replaced by another view).
-  torch::Tensor infer(const VecObs& obs, int64_t preferred, bool sample = false) const;
+  torch::Tensor infer(const VecObs& obs, int64_t preferred, bool sample = false,
+                      const torch::Tensor& memory_h = {}) const;
+  bool filtering() const { return options_.filtering_posterior; }
+  // The posterior behind infer(), q(s | o) or q(s | o, h), for rows of a VecObs.
+  DiagGaussian posterior(const VecObs& obs, int64_t preferred, const torch::Tensor& memory_h = {}) const;
   // The view row i of `obs` is inferred from (the rule above), int64 [N].
   torch::Tensor inferring_view(const VecObs& obs, int64_t preferred) const;
 

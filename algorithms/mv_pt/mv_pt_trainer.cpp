@@ -54,13 +54,39 @@ std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
   return d;
 }
 
+// The policy the trainer exposes: the agent's, with the latent tracked
+// through the episode by its own tracker (the filtering posterior's memory).
+class TrackedPolicy : public Policy {
+ public:
+  TrackedPolicy(Policy& inner, LatentTracker& tracker, LatentTracker*& active)
+      : inner_(inner), tracker_(tracker), active_(active) {}
+  torch::Tensor act(const VecObs& obs, bool deterministic) override {
+    LatentTracker* before = active_;
+    active_ = &tracker_;
+    const torch::Tensor a = inner_.act(obs, deterministic);
+    active_ = before;
+    tracker_.advance(a);
+    return a;
+  }
+  void episode_start(const torch::Tensor& starts) override {
+    tracker_.restart(starts);
+    inner_.episode_start(starts);
+  }
+
+ private:
+  Policy& inner_;
+  LatentTracker& tracker_;
+  LatentTracker*& active_;
+};
+
 class MvPtTrainer : public Trainer {
  public:
   MvPtTrainer(const MvPtConfig& c, const TrainerContext& ctx)
       : c_(c), ctx_(ctx), probe_(make_multi_view_env(ctx.env)),
         buffer_(view_dims(probe_->view_spaces()), probe_->action_space().is_discrete(),
                 probe_->action_space().dim()),
-        model_(c.model, probe_->view_spaces(), probe_->action_space()) {
+        model_(c.model, probe_->view_spaces(), probe_->action_space()),
+        train_tracker_(model_, c.policy_view), test_tracker_(model_, c.policy_view) {
     auto vec = std::make_unique<VecEnv>(
         [this] {
           // The policy acts on the policy view either way (infer prefers it).
@@ -71,13 +97,18 @@ class MvPtTrainer : public Trainer {
         static_cast<int>(c.ppo.num_envs), ctx.env.threads);
     recorder_ = std::make_unique<EpisodeRecorder>(vec->num_envs(), vec->num_views());
     auto adapter = ObservationAdapter::function(
-        [this](const VecObs& obs) { return model_.infer(obs, c_.policy_view, training_ && c_.sample_latent()); },
+        [this](const VecObs& obs) { return active_->infer(obs, training_ && c_.sample_latent()); },
         model_.latent_dim());
     agent_ = std::make_unique<PpoAgent>(c.ppo, adapter, std::move(vec), ctx.total_interactions, "train/",
                                         derive_seed(ctx.seed, 31));
     agent_->set_step_observer([this](const VecObs& obs, const torch::Tensor& a, const VecStep& s) {
       for (Episode& e : recorder_->observe(obs, a, s)) buffer_.add(std::move(e));
+      // A truncated episode's value bootstrap then reads its final
+      // observation with a fresh memory (an approximation of the filter).
+      train_tracker_.advance(a);
+      train_tracker_.restart(s.terminated.logical_or(s.truncated));
     });
+    test_policy_ = std::make_unique<TrackedPolicy>(agent_->policy(), test_tracker_, active_);
     if (c.target_policy_episodes > 0)
       for (int v = 0; v < probe_->num_views(); ++v)
         if (v != c.policy_view)
@@ -125,7 +156,7 @@ class MvPtTrainer : public Trainer {
     }
   }
 
-  Policy& policy_for_view(int) override { return agent_->policy(); }
+  Policy& policy_for_view(int) override { return *test_policy_; }
 
   json timing() const override {
     const double policy_s = agent_->rollout_seconds() + agent_->update_seconds();
@@ -159,6 +190,7 @@ class MvPtTrainer : public Trainer {
     agent_->save(ckpt, "agent.");
     model_.save(ckpt, "mvm.");
     buffer_.save(ckpt, "data.");
+    train_tracker_.save(ckpt, "tracker.");
   }
 
   void load(CheckpointReader& ckpt) override {
@@ -171,6 +203,7 @@ class MvPtTrainer : public Trainer {
     agent_->load(ckpt, "agent.");
     model_.load(ckpt, "mvm.");
     buffer_.load(ckpt, "data.");
+    train_tracker_.load(ckpt, "tracker.");
     recorder_->clear();
   }
 
@@ -185,9 +218,11 @@ class MvPtTrainer : public Trainer {
       EpisodeRecorder recorder(env.num_envs(), env.num_views());
       VecObs obs = env.reset(derive_seed(ctx_.seed, 1000 + static_cast<uint64_t>(target_calls_) * 64 + k));
       int64_t episodes = 0;
+      test_policy_->episode_start(torch::ones({env.num_envs()}, torch::kBool));
       while (episodes < c_.target_policy_episodes) {
-        const torch::Tensor a = agent_->policy().act(obs, false);
+        const torch::Tensor a = test_policy_->act(obs, false);
         VecStep s = env.step(a);
+        test_policy_->episode_start(s.terminated.logical_or(s.truncated));
         ++steps;
         for (Episode& e : recorder.observe(obs, a, s)) {
           buffer_.add(std::move(e));
@@ -211,6 +246,11 @@ class MvPtTrainer : public Trainer {
   std::unique_ptr<MultiViewEnv> probe_;  // spaces only
   EpisodeBuffer buffer_;
   LatentModel model_;
+  // The filtering posterior's memory: of the agent's rollouts, and of test
+  // and target episodes; the adapter reads the active one.
+  LatentTracker train_tracker_, test_tracker_;
+  LatentTracker* active_ = &train_tracker_;
+  std::unique_ptr<TrackedPolicy> test_policy_;
   std::unique_ptr<EpisodeRecorder> recorder_;
   std::unique_ptr<PpoAgent> agent_;
   std::vector<std::unique_ptr<VecEnv>> target_envs_;  // one per other view (target_policy_episodes > 0)
