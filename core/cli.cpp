@@ -1,11 +1,52 @@
 #include "core/cli.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <stdexcept>
 
 namespace mvrl {
+
+int64_t parse_int_flag(const std::string& flag, const std::string& text, int64_t lo, int64_t hi) {
+  size_t used = 0;
+  long long x = 0;
+  try {
+    x = std::stoll(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || x < lo || x > hi)
+    throw std::invalid_argument(flag + ": expected an integer in [" + std::to_string(lo) + ", " +
+                                std::to_string(hi) + "], got \"" + text + "\"");
+  return x;
+}
+
+double parse_number_flag(const std::string& flag, const std::string& text, double lo, double hi) {
+  size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(x) || x < lo || x > hi)
+    throw std::invalid_argument(flag + ": expected a number in [" + std::to_string(lo) + ", " +
+                                std::to_string(hi) + "], got \"" + text + "\"");
+  return x;
+}
+
+json parse_key_values(const std::vector<std::string>& assignments, const std::string& flag) {
+  json out = json::object();
+  for (const auto& a : assignments) {
+    try {
+      apply_override(out, a);
+    } catch (const std::exception& e) {
+      throw std::invalid_argument(flag + " " + a + ": " + e.what());
+    }
+  }
+  return out;
+}
 
 ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage) {
   ExperimentArgs a;

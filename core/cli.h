@@ -23,6 +23,13 @@ ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& u
 // config.json, then the overrides).
 json load_experiment_config(const ExperimentArgs& args);
 
+// A flag's value as an integer (or number) in [lo, hi]; throws
+// std::invalid_argument naming the flag and the text otherwise.
+int64_t parse_int_flag(const std::string& flag, const std::string& text, int64_t lo, int64_t hi);
+double parse_number_flag(const std::string& flag, const std::string& text, double lo, double hi);
+// "KEY=VALUE" assignments (as --set takes them) applied to an empty object.
+json parse_key_values(const std::vector<std::string>& assignments, const std::string& flag);
+
 // Runs `body`, turning any exception into "error: ..." on stderr and exit code 2
 // (bad input) or 1 (anything else) instead of a crash.
 int run_main(const std::string& program, int (*body)(int, char**), int argc, char** argv);

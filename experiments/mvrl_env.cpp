@@ -53,16 +53,7 @@ struct Args {
 };
 
 int64_t parse_int(const std::string& flag, const std::string& v, int64_t lo) {
-  size_t used = 0;
-  int64_t x = 0;
-  try {
-    x = std::stoll(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || x < lo)
-    throw std::invalid_argument(flag + ": expected an integer >= " + std::to_string(lo) + ", got \"" + v + "\"");
-  return x;
+  return parse_int_flag(flag, v, lo, INT64_MAX);
 }
 
 Args parse(int argc, char** argv) {
