@@ -1,5 +1,6 @@
 #include "algorithms/policy_learning.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -128,7 +129,10 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
 
   int64_t next_eval = 0, eval_index = 0;
   json last_eval = json::object(), last_success = json::object();
-  int64_t solved_at = -1;
+  int64_t solved_at = -1, solved_target_view = -1;
+  // Per view: the first evaluation at the threshold in that view, in both
+  // counts (every interaction, and that view's own: view_interactions()).
+  json view_solved = json::object();
   double solved_wall = -1, resumed_wall = 0;
   const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
   if (!latest.empty()) {
@@ -139,6 +143,8 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     last_eval = ck.json_value("last_eval");
     if (ck.has("json.last_success")) last_success = ck.json_value("last_success");
     solved_at = ck.counter("solved_at");
+    if (ck.has("json.view_solved")) view_solved = ck.json_value("view_solved");
+    if (ck.has("counter.solved_target_view")) solved_target_view = ck.counter("solved_target_view");
     solved_wall = ck.json_value("solved_wall").get<double>();
     resumed_wall = ck.json_value("wall_time").get<double>();
     ck.restore_torch_rng();
@@ -160,6 +166,8 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     ck.add_json("last_eval", last_eval);
     ck.add_json("last_success", last_success);
     ck.add_counter("solved_at", solved_at);
+    ck.add_json("view_solved", view_solved);
+    ck.add_counter("solved_target_view", solved_target_view);
     ck.add_json("solved_wall", solved_wall);
     ck.add_json("wall_time", elapsed() + resumed_wall);
     ck.add_torch_rng();
@@ -176,6 +184,9 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     const double e0 = elapsed();
     double sum = 0, success_sum = 0, success_min = 1;
     int success_views = 0;
+    const std::vector<int64_t> counts = trainer->view_interactions(nv);
+    const int64_t target_view = *std::min_element(counts.begin(), counts.end());
+    log.write(trainer->interactions(), "count/target_view_interactions", static_cast<double>(target_view));
     for (int v = 0; v < nv; ++v) {
       // The same test episodes at every evaluation, so curves compare like with like.
       const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), 7777 + static_cast<uint64_t>(v));
@@ -183,7 +194,12 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                               eval_seed, x.eval.num_envs, x.eval.deterministic);
       const std::string& name = x.env.view_names[static_cast<size_t>(v)];
       log.write(trainer->interactions(), "eval/return/" + name, r.mean_return());
+      log.write(trainer->interactions(), "count/view_interactions/" + name, static_cast<double>(counts[v]));
       last_eval[name] = r.mean_return();
+      const bool view_ok = x.solved_success > 0 ? !r.successes.empty() && r.success_rate() >= x.solved_success
+                                                : x.env_threshold != 0 && r.mean_return() >= x.env_threshold;
+      if (view_ok && !view_solved.contains(name))
+        view_solved[name] = {{"interactions", trainer->interactions()}, {"view_interactions", counts[v]}};
       sum += r.mean_return();
       // Goal-conditioned envs (parking) also report the test success rate.
       if (!r.successes.empty()) {
@@ -206,6 +222,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                                              : x.env_threshold != 0 && sum / nv >= x.env_threshold;
     if (solved_at < 0 && solved) {
       solved_at = trainer->interactions();
+      solved_target_view = target_view;
       solved_wall = elapsed() + resumed_wall;
     }
     ++eval_index;
@@ -269,6 +286,10 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                  {"training_interactions_per_s", training_rate(elapsed() - eval_seconds)},
                  {"timing", trainer->timing()},
                  {"solved_at_interactions", solved_at >= 0 ? json(solved_at) : json(nullptr)},
+                 // The same in the fewest interactions any one view was observed in (the few-shot count).
+                 {"solved_at_target_view_interactions", solved_at >= 0 ? json(solved_target_view) : json(nullptr)},
+                 {"threshold_per_view", view_solved},
+                 {"view_interactions", trainer->view_interactions(nv)},
                  {"solved_at_wall_time_s", solved_at >= 0 ? json(solved_wall) : json(nullptr)}};
   if (!robustness.is_null()) out.summary["robustness"] = robustness;
   if (!stopped) write_json_atomic(run.summary_file(), out.summary);
@@ -373,6 +394,19 @@ int run_policy_learning(const ExperimentArgs& args) {
       summary["plots"] = {png};
       std::fprintf(stderr, "plot: %s\n", png.c_str());
     }
+    // The paper's second count: against the interactions that included the
+    // target view (MV-PT's few-shot cost; PPO per view: that view's agent).
+    opt.x_tag = "count/target_view_interactions";
+    opt.xlabel = "interactions that include the target view";
+    opt.output = top.plots_dir() + "/eval_return_target_view.png";
+    opt.title = x.name + ": test return against the interactions that included the target view";
+    const std::string target_png = plot_runs(run_dirs, opt);
+    if (!target_png.empty()) {
+      summary["plots"].push_back(target_png);
+      std::fprintf(stderr, "plot: %s\n", target_png.c_str());
+    }
+    opt.x_tag.clear();
+    opt.xlabel = PlotOptions{}.xlabel;
     // Goal tasks (parking, figure 5d) are judged by success rate: its own plot on a 0-1 scale.
     bool any_success = false;
     for (const auto& [name, m] : summary["methods"].items()) any_success = any_success || m.contains("final_eval_success_mean");

@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "algorithms/policy.h"
 #include "core/checkpoint.h"
@@ -28,6 +29,16 @@ class Trainer {
   // (the paper's per-view test); MV-MF trained on all views at once is
   // tested with all views present (see docs/algorithms.md).
   virtual ViewSchedule eval_schedule(int view) const { return ViewSchedule::fixed(view); }
+  // Per view, the interactions in which that view was observed (the paper's
+  // few-shot cost of a target view): by default every interaction sees every
+  // view. PPO per view: each agent's own; MV-PT: the target views' recorded
+  // transitions (random rollouts, target episodes).
+  virtual std::vector<int64_t> view_interactions(int num_views) const {
+    return std::vector<int64_t>(static_cast<size_t>(num_views), interactions());
+  }
+  // Training episodes so far, random ones included, for protocols that count
+  // rollouts (table 1: rollouts x 40); -1 where a method does not count them.
+  virtual int64_t training_rollouts() const { return -1; }
   // Where the time went (seconds in rollouts, updates, ...), for summary.json;
   // kept out of scalars.csv so that stays identical across reruns.
   virtual json timing() const { return json::object(); }

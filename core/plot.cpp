@@ -120,12 +120,24 @@ std::string plot_runs(const std::vector<std::string>& paths, const PlotOptions& 
   for (size_t g = 0; g < groups.size(); ++g) {
     for (const auto& run : groups[g].runs) {
       std::map<std::string, Series> by_tag;
-      for (const auto& row : read_scalars((fs::path(run) / "scalars.csv").string())) {
+      const auto rows = read_scalars((fs::path(run) / "scalars.csv").string());
+      std::map<int64_t, double> x_of_step;  // opt.x_tag's values by step
+      if (!opt.x_tag.empty())
+        for (const auto& row : rows)
+          if (row.tag == opt.x_tag && std::isfinite(row.value)) x_of_step[row.step] = row.value;
+      for (const auto& row : rows) {
         bool keep = opt.tag_prefixes.empty();
         for (const auto& pre : opt.tag_prefixes) keep = keep || row.tag.rfind(pre, 0) == 0;
         if (!keep || !std::isfinite(row.value)) continue;
+        double x = static_cast<double>(row.step);
+        if (!opt.x_tag.empty()) {
+          if (row.tag == opt.x_tag) continue;
+          auto it = x_of_step.upper_bound(row.step);
+          if (it == x_of_step.begin()) continue;
+          x = std::prev(it)->second;
+        }
         auto& s = by_tag[row.tag];
-        s.x.push_back(static_cast<double>(row.step));
+        s.x.push_back(x);
         s.y.push_back(row.value);
       }
       for (auto& [tag, s] : by_tag) {

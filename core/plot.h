@@ -15,6 +15,11 @@ struct PlotOptions {
   std::string xlabel = "environment interactions";
   bool logx = false;
   int points = 80;  // resampling grid per curve
+  // Non-empty: the x of a row logged at step t is the value of this tag
+  // logged last at a step <= t (e.g. "count/target_view_interactions",
+  // the interactions that included the target view), not t itself. Rows
+  // before the tag's first value, and the tag's own rows, are not drawn.
+  std::string x_tag;
 };
 
 struct CurveGroup {

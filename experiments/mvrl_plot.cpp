@@ -1,4 +1,4 @@
-// mvrl_plot RUN_DIR... [--tags PREFIX,...] [--out FILE.png] [--title T] [--logx]
+// mvrl_plot RUN_DIR... [--tags PREFIX,...] [--out FILE.png] [--title T] [--logx] [--x-tag TAG]
 // Learning curves (one panel per tag) from runs' scalars.csv; runs that
 // differ only in seed are drawn as mean and min-max band.
 #include <cstdio>
@@ -11,7 +11,10 @@ namespace {
 
 const char* kUsage =
     "usage: mvrl_plot RUN_DIR... [--tags PREFIX[,PREFIX...]] [--out FILE.png] [--title TITLE] [--logx]\n"
-    "  A RUN_DIR holds scalars.csv, or has run directories right below it.";
+    "                 [--x-tag TAG] [--xlabel LABEL]\n"
+    "  A RUN_DIR holds scalars.csv, or has run directories right below it.\n"
+    "  --x-tag: draw against that scalar's value instead of the step, e.g.\n"
+    "  count/target_view_interactions (the interactions that included the target view).";
 
 int body(int argc, char** argv) {
   std::vector<std::string> dirs;
@@ -35,6 +38,11 @@ int body(int argc, char** argv) {
       opt.title = value();
     } else if (a == "--logx") {
       opt.logx = true;
+    } else if (a == "--x-tag") {
+      opt.x_tag = value();
+      if (opt.xlabel == mvrl::PlotOptions{}.xlabel) opt.xlabel = opt.x_tag;
+    } else if (a == "--xlabel") {
+      opt.xlabel = value();
     } else if (!a.empty() && a[0] == '-') {
       throw std::invalid_argument("unknown option " + a + "\n" + kUsage);
     } else {

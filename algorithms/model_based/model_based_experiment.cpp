@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "algorithms/evaluation.h"
@@ -34,6 +35,7 @@ struct Experiment {
   std::vector<std::string> methods;
   std::map<std::string, json> sections;
   int64_t max_interactions = 0;
+  int64_t rollout_cap = 40;  // the paper's "at most 40 steps" per training rollout: the rollouts x 40 count
   int64_t eval_every = 40;
   int eval_episodes = 5;
   std::vector<int64_t> eval_views;
@@ -55,6 +57,7 @@ Experiment read_experiment(const json& config) {
   e.methods = c.strings("methods", {"pilco", "pilco-aug", "mlp-mb"}, trainer_methods());
   if (e.methods.empty()) c.fail("methods", "expected at least one method");
   e.max_interactions = c.integer("max_interactions", 4000, Range::at_least(1));
+  e.rollout_cap = c.integer("rollout_cap", e.rollout_cap, Range::closed(1, 1 << 20));
   e.threshold = c.number("solved_return", make_env(e.env.name, e.env.options)->spec().reward_threshold);
   auto ev = c.object_or_empty("eval");
   e.eval_every = ev.integer("every", 40, Range::at_least(1));
@@ -91,26 +94,41 @@ json run_one(const Experiment& x, const std::string& method, int64_t seed, const
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   Progress progress(x.name + " " + method + " seed " + std::to_string(seed), x.max_interactions, "steps");
-  int64_t solved_at = -1;
+  int64_t solved_at = -1, solved_rollouts = -1;
   double last = 0, eval_s = 0;
   while (trainer->interactions() < x.max_interactions && !stop_requested()) {
     trainer->train_until(std::min(trainer->interactions() + x.eval_every, x.max_interactions), log);
     const double e0 = elapsed();
     double sum = 0;
+    // A method that reads every view at once (eval_schedule "all": PILCO-aug,
+    // and the single-view baselines, which read their view from a full
+    // observation) sees the same thing in every view: tested once.
+    std::optional<double> all_views_return;
     for (int64_t v : x.eval_views) {
       const int view = static_cast<int>(v);
-      // The same test episodes at every evaluation.
-      const EvalResult r = evaluate(trainer->policy_for_view(view), x.env, trainer->eval_schedule(view),
-                                    x.eval_episodes, derive_seed(static_cast<uint64_t>(seed), 7777 + v), 1);
-      log.write(trainer->interactions(), "eval/return/" + x.env.view_names[static_cast<size_t>(v)], r.mean_return());
-      sum += r.mean_return();
+      const ViewSchedule schedule = trainer->eval_schedule(view);
+      const bool sees_all = schedule.kind == ViewSchedule::Kind::All;
+      if (!sees_all || !all_views_return) {
+        // The same test episodes at every evaluation.
+        const EvalResult r = evaluate(trainer->policy_for_view(view), x.env, schedule, x.eval_episodes,
+                                      derive_seed(static_cast<uint64_t>(seed), 7777 + v), 1);
+        if (sees_all) all_views_return = r.mean_return();
+        log.write(trainer->interactions(), "eval/return/" + x.env.view_names[static_cast<size_t>(v)],
+                  r.mean_return());
+        sum += r.mean_return();
+      } else {
+        sum += *all_views_return;
+      }
     }
     last = sum / static_cast<double>(x.eval_views.size());
     log.write(trainer->interactions(), "eval/return/mean", last);
+    if (trainer->training_rollouts() >= 0)
+      log.write(trainer->interactions(), "train/rollouts", static_cast<double>(trainer->training_rollouts()));
     eval_s += elapsed() - e0;
     progress.update(trainer->interactions(), "eval " + std::to_string(last));
     if (last >= x.threshold) {
       solved_at = trainer->interactions();
+      solved_rollouts = trainer->training_rollouts();
       break;
     }
   }
@@ -119,6 +137,9 @@ json run_one(const Experiment& x, const std::string& method, int64_t seed, const
                   {"seed", seed},
                   {"interactions", trainer->interactions()},
                   {"solved_at_interactions", solved_at >= 0 ? json(solved_at) : json(nullptr)},
+                  // The second count: training rollouts until success x the rollout cap (40).
+                  {"solved_at_rollouts", solved_at >= 0 && solved_rollouts >= 0 ? json(solved_rollouts) : json(nullptr)},
+                  {"rollouts", trainer->training_rollouts()},
                   {"last_eval_return", last},
                   {"threshold", x.threshold},
                   {"wall_time_s", elapsed()},
@@ -178,11 +199,18 @@ int run_model_based(const ExperimentArgs& args) {
 
   json summary = {{"name", x.name}, {"methods", json::object()}};
   std::ostringstream table;
-  table << "| method | interactions until success (mean ± std) | per seed | seeds solved | paper | wall-clock per seed (s) |\n"
-        << "| --- | --- | --- | --- | --- | --- |\n";
+  std::string views;
+  for (int64_t v : x.eval_views) views += (views.empty() ? "" : ", ") + x.env.view_names[static_cast<size_t>(v)];
+  table << "Success: mean test return over the views tested (" << views << ") >= " << x.threshold
+        << "; evaluated every " << x.eval_every << " interactions (rounded up to whole training rollouts). "
+        << "Two counts: env steps taken, and training rollouts x " << x.rollout_cap
+        << " (the paper's rollouts have at most " << x.rollout_cap << " steps).\n\n"
+        << "| method | planner | steps until success (mean ± std) | per seed | rollouts x " << x.rollout_cap
+        << " (mean ± std) | seeds solved | paper | wall-clock per seed (s) |\n"
+        << "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   std::vector<std::pair<double, std::string>> order;
   for (const auto& m : x.methods) {
-    std::vector<double> solved;
+    std::vector<double> solved, solved_rollouts;
     std::string per_seed;
     double wall = 0;
     for (int64_t s : x.seeds) {
@@ -191,16 +219,26 @@ int run_model_based(const ExperimentArgs& args) {
       wall += r["wall_time_s"].get<double>();
       const bool ok = !r["solved_at_interactions"].is_null();
       if (ok) solved.push_back(r["solved_at_interactions"].get<double>());
+      if (ok && !r["solved_at_rollouts"].is_null())
+        solved_rollouts.push_back(r["solved_at_rollouts"].get<double>() * static_cast<double>(x.rollout_cap));
       per_seed += (per_seed.empty() ? "" : ", ") +
                   (ok ? std::to_string(r["solved_at_interactions"].get<int64_t>())
                       : "> " + std::to_string(r["interactions"].get<int64_t>()));
     }
     const std::string paper = paper_numbers().count(m) ? paper_numbers().at(m) : "-";
+    const json& sec = x.resolved.contains(m) ? x.resolved[m] : json::object();
+    const std::string planner =
+        sec.contains("planner") && sec["planner"].contains("type") ? sec["planner"]["type"].get<std::string>() : "-";
     char wall_s[32];
     std::snprintf(wall_s, sizeof wall_s, "%.1f", wall / static_cast<double>(x.seeds.size()));
-    table << "| " << m << " | " << (solved.empty() ? "-" : format_mean_std(solved)) << " | " << per_seed << " | "
+    table << "| " << m << " | " << planner << " | " << (solved.empty() ? "-" : format_mean_std(solved)) << " | "
+          << per_seed << " | " << (solved_rollouts.empty() ? "-" : format_mean_std(solved_rollouts)) << " | "
           << solved.size() << "/" << x.seeds.size() << " | " << paper << " | " << wall_s << " |\n";
-    summary["methods"][m] = {{"solved", solved}, {"per_seed", per_seed}, {"paper", paper}};
+    summary["methods"][m] = {{"solved", solved},
+                             {"solved_rollouts_x_cap", solved_rollouts},
+                             {"per_seed", per_seed},
+                             {"planner", planner},
+                             {"paper", paper}};
     double mean = 0;
     for (double v : solved) mean += v;
     // Unsolved seeds count as the cap, so a method that rarely solves ranks last.

@@ -66,6 +66,7 @@ class ModelBasedTrainer : public Trainer {
         seed_(ctx.seed) {}
 
   int64_t interactions() const override { return interactions_; }
+  int64_t training_rollouts() const override { return rollouts_; }
 
   void train_until(int64_t target, ScalarWriter& log) override {
     while (interactions_ < target) {

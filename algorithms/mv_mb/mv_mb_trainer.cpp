@@ -119,11 +119,13 @@ class MvMbTrainer : public Trainer {
   }
 
   int64_t interactions() const override { return interactions_; }
+  int64_t training_rollouts() const override { return started_ ? c_.random_rollouts + iterations_ : 0; }
 
   void train_until(int64_t target, ScalarWriter& log) override {
     using clock = std::chrono::steady_clock;
     if (!started_) {
-      interactions_ += gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.random_rollouts, c_.task_view,
+      // Random rollouts under the same step cap as the training ones (the paper: at most 40 steps each).
+      interactions_ += gather_random_rollouts(train_env_, c_.random_rollouts, c_.random_rollouts, c_.task_view,
                                               derive_seed(ctx_.seed, 41), buffer_);
       model_.set_scaling(buffer_);
       const auto t0 = clock::now();

@@ -121,6 +121,13 @@ class MvPtTrainer : public Trainer {
   }
 
   int64_t interactions() const override { return interactions_; }
+  // The policy view sees every interaction; another view only the
+  // transitions the model holds of it (its random rollouts, target episodes).
+  std::vector<int64_t> view_interactions(int num_views) const override {
+    std::vector<int64_t> n;
+    for (int v = 0; v < num_views; ++v) n.push_back(v == c_.policy_view ? interactions_ : buffer_.transitions(v));
+    return n;
+  }
 
   void train_until(int64_t target, ScalarWriter& log) override {
     using clock = std::chrono::steady_clock;

@@ -35,6 +35,11 @@ class PerViewPpoTrainer : public Trainer {
   }
 
   int64_t interactions() const override { return interactions_; }
+  std::vector<int64_t> view_interactions(int) const override {
+    std::vector<int64_t> n;
+    for (const auto& a : agents_) n.push_back(a->updates() * a->interactions_per_iteration());
+    return n;
+  }
 
   void train_until(int64_t target, ScalarWriter& log) override {
     // Agents take turns, so all have the same experience at every evaluation.
