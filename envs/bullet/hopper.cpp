@@ -118,7 +118,9 @@ struct Hopper::Impl {
   // robot.parts of pybullet_envs: the 6 dummy links (3 at the root slides'
   // position, 3 at the hinge pivots), the 4 bodies and, quirk, the floor.
   btVector3 body_xy_mean(bool with_floor) const {
-    const double x_slide = body->getJointPos(kSlideX);
+    // The dummies' frames, like every link's, are the cached ones (kStaleLinkPoses),
+    // not the slide's current coordinate.
+    const double x_slide = link_pos(kSlideX).x();
     btVector3 sum(btScalar(3 * x_slide), 0, 0);
     for (int link : {kTorso, kThigh, kLeg, kFoot}) sum += link_pos(link);
     for (int link : {kThigh, kLeg, kFoot}) sum += pivot_pos(link);
@@ -223,11 +225,15 @@ StepResult Hopper::do_step(const Vec& a) {
   for (int k = 0; k < 3; ++k)
     m.body->addJointTorque(kActuated[k], btScalar(kMaxTorque * std::clamp(static_cast<double>(a[k]), -1.0, 1.0)));
   m.world.world().stepSimulation(btScalar(kFrameTime), kSubsteps, btScalar(kFrameTime / kSubsteps));
-  bullet::update_kinematics(*m.body);
+  // No forward kinematics here (kStaleLinkPoses): the link frames stay where
+  // Bullet computed them, at the start of the last substep, as getLinkState reads them.
+  if (!kStaleLinkPoses) bullet::update_kinematics(*m.body);
 
   Impl::Calc c = m.calc_state(kFloorInBodyXMean);
   StepResult r;
-  const double alive = c.z > kAliveZ && std::abs(c.pitch) < kAlivePitch ? 1.0 : -1.0;
+  // Upstream tests alive_bonus(state[0] + initial_z, pitch): the clipped float32 observation.
+  const double z = static_cast<double>(c.obs[0]) + m.initial_z;
+  const double alive = z > kAliveZ && std::abs(c.pitch) < kAlivePitch ? 1.0 : -1.0;
   r.terminated = alive < 0;
   for (float x : c.obs)
     if (!std::isfinite(x)) r.terminated = true;

@@ -62,6 +62,11 @@ class Hopper : public Env {
   // clears applied forces after each internal substep, so the torque acts on the
   // first of the 4 substeps only. mvrl steps Bullet the same way.
   static constexpr bool kTorqueOnFirstSubstepOnly = true;
+  // pybullet's getLinkState (without computeForwardKinematics) returns the link
+  // frames Bullet cached at the start of the last substep, a substep old:
+  // every position and orientation in the observation, the progress and the
+  // alive test see them (joint angles and speeds are current).
+  static constexpr bool kStaleLinkPoses = true;
 
   explicit Hopper(const HopperOptions& options = {});
   ~Hopper() override;
