@@ -8,7 +8,7 @@ extern btScalar gDbvtMargin;  // Bullet's global AABB padding of the dynamic tre
 
 namespace mvrl::bullet {
 
-World::World(double gravity_z, int solver_iterations) {
+World::World(double gravity_z, int solver_iterations, bool deterministic_pairs) {
   // PyBullet zeroes this global at world creation; every env does the same, once.
   static std::once_flag margin_once;
   std::call_once(margin_once, [] { gDbvtMargin = btScalar(0); });
@@ -28,8 +28,7 @@ World::World(double gravity_z, int solver_iterations) {
   info.m_minimumSolverBatchSize = 0;
   info.m_warmstartingFactor = 0.1;
   info.m_leastSquaresResidualThreshold = 1e-7;
-  // setPhysicsEngineParameter(deterministicOverlappingPairs=1) in both envs.
-  world_->getDispatchInfo().m_deterministicOverlappingPairs = true;
+  world_->getDispatchInfo().m_deterministicOverlappingPairs = deterministic_pairs;
 }
 
 World::~World() {
@@ -43,14 +42,14 @@ World::~World() {
   owned_.clear();
 }
 
-btCollisionObject* World::add_ground_plane(double friction, double restitution, double margin) {
+btCollisionObject* World::add_ground_plane(double friction, double restitution, double margin, int group, int mask) {
   auto* shape = own(std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0)));
   shape->setMargin(btScalar(margin));
   auto* floor = own(std::make_unique<btCollisionObject>());
   floor->setCollisionShape(shape);
   floor->setFriction(btScalar(friction));
   floor->setRestitution(btScalar(restitution));
-  world_->addCollisionObject(floor, kGroupStatic, kGroupRobot | kGroupProp);
+  world_->addCollisionObject(floor, group, mask);
   return floor;
 }
 

@@ -24,8 +24,10 @@ constexpr int kGroupStatic = 1, kGroupRobot = 2, kGroupProp = 4;
 class World {
  public:
   // PyBullet's physics-server defaults (PhysicsServerCommandProcessor::createEmptyDynamicsWorld)
-  // with the env's gravity and solver iterations on top.
-  World(double gravity_z, int solver_iterations);
+  // with the env's gravity and solver iterations on top. deterministic_pairs:
+  // setPhysicsEngineParameter(deterministicOverlappingPairs=1), which the
+  // locomotion envs set and racecarGymEnv does not.
+  World(double gravity_z, int solver_iterations, bool deterministic_pairs = true);
   ~World();
   World(const World&) = delete;
   World& operator=(const World&) = delete;
@@ -34,7 +36,8 @@ class World {
   const btMultiBodyDynamicsWorld& world() const { return *world_; }
 
   // An infinite static plane z = 0 ("floor").
-  btCollisionObject* add_ground_plane(double friction, double restitution, double margin);
+  btCollisionObject* add_ground_plane(double friction, double restitution, double margin, int group = kGroupStatic,
+                                      int mask = kGroupRobot | kGroupProp);
   btMultiBodyLinkCollider* add_link_collider(btMultiBody* body, int link, std::unique_ptr<btCollisionShape> shape,
                                              double friction, double restitution = 0.0, int group = kGroupRobot,
                                              int mask = kGroupStatic | kGroupProp);
