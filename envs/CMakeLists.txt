@@ -2,6 +2,7 @@ add_library(mvrl_envs STATIC
   bullet/bullet_world.cpp
   bullet/hopper.cpp
   bullet/racecar.cpp
+  bullet/racecar_model.cpp
   cartpole.cpp
   env.cpp
   goal_env.cpp
@@ -29,6 +30,7 @@ mvrl_reuse_torch_pch(mvrl_envs)
 # The Bullet files need neither torch nor its PCH, and must see Bullet's
 # double-precision define (see third_party/dependencies.cmake).
 target_link_libraries(mvrl_envs PRIVATE mvrl::bullet)
-set_source_files_properties(bullet/bullet_world.cpp bullet/hopper.cpp bullet/racecar.cpp PROPERTIES
+set_source_files_properties(bullet/bullet_world.cpp bullet/hopper.cpp bullet/racecar.cpp bullet/racecar_model.cpp
+  PROPERTIES
   SKIP_PRECOMPILE_HEADERS ON COMPILE_DEFINITIONS BT_USE_DOUBLE_PRECISION
   INCLUDE_DIRECTORIES ${MVRL_BULLET_INCLUDE_DIR})

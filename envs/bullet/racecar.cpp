@@ -4,168 +4,35 @@
 #include <cmath>
 #include <stdexcept>
 
-#include <BulletDynamics/Featherstone/btMultiBodyJointLimitConstraint.h>
-#include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
 #include <opencv2/imgproc.hpp>
 
-#include "envs/bullet/bullet_world.h"
+#include "envs/bullet/racecar_model.h"
 
 namespace mvrl {
 
 namespace {
 
-using bullet::World;
-
-// racecar_differential.urdf, in the chassis COM frame (x forward, y left;
-// the COM is 0.2 m ahead of the link origin, the rear axle at the origin).
-constexpr double kChassisMass = 4.0;
-// The sensor links (laser, zed: 0.13 + 0.1 + 0.01 + 0.01) and the two
-// differentials' ring, spider and side gears (2 x 0.0637 + 8 x 0.056) are welded
-// or nearly so; mvrl adds their mass to the chassis.
-constexpr double kLumpedMass = 0.25 + 2 * 0.0637 + 8 * 0.056;
-const btVector3 kChassisInertia(0.01560, 0.05776, 0.07045);  // what pybullet uses (AABB of the mesh)
-// A box with that inertia for the chassis mesh (reward and collisions).
-const btVector3 kChassisHalf(0.2055, 0.1030, 0.0330);
-constexpr double kComAhead = 0.2;
-constexpr double kFrontX = 0.325 - kComAhead, kRearX = 0.0 - kComAhead;
-constexpr double kHingeY = 0.10, kWheelY = 0.12, kWheelZ = 0.0;
-constexpr double kWheelRadius = 0.05, kWheelWidth = 0.045, kWheelMass = 0.34055;
-constexpr double kRearFriction = 0.5, kFrontFriction = 0.8;
-constexpr double kWheelStiffness = 3e5, kWheelDamping = 1e3;
-constexpr double kHingeMass = 0.1;
-const btVector3 kHingeInertia(1e-5, 1e-5, 1e-5);  // no collision shape upstream; small URDF-like value
-constexpr double kSteerLimit = 1.0;                // left hinge only; the right one is "continuous"
-constexpr double kInertiaMargin = 0.04;
-// stadium.sdf's plane gives no friction; the importer's default applies.
-constexpr double kGroundFriction = 0.5;
-constexpr double kBallFriction = 0.5, kBallRolling = 0.03, kBallSpinning = 0.03;
-const btVector3 kBallInertia(1, 1, 1);
-const btVector3 kSpawn(0, 0, 0.2);  // link origin; the COM is kComAhead further along x
-
-enum Link { kLeftHinge = 0, kLeftFront = 1, kRightHinge = 2, kRightFront = 3, kLeftRear = 4, kRightRear = 5, kLinks = 6 };
-constexpr int kWheels[4] = {kLeftFront, kRightFront, kLeftRear, kRightRear};
-constexpr int kHinges[2] = {kLeftHinge, kRightHinge};
+using bullet::RacecarWorld;
 
 // Discrete(9) -> (speed, steering), racecarGymEnv.
 constexpr float kDiscreteSpeed[9] = {-1, -1, -1, 0, 0, 0, 1, 1, 1};
 constexpr float kDiscreteSteer[9] = {-0.6f, 0, 0.6f, -0.6f, 0, 0.6f, -0.6f, 0, 0.6f};
 
-// pybullet's inertia rule for primitives: the box of the AABB grown by the margin.
-btVector3 box_inertia(const btVector3& half, double mass) {
-  const btVector3 l = (half + btVector3(btScalar(kInertiaMargin), btScalar(kInertiaMargin), btScalar(kInertiaMargin))) *
-                      btScalar(2);
-  const double k = mass / 12.0;
-  return btVector3(btScalar(k * (l.y() * l.y() + l.z() * l.z())), btScalar(k * (l.x() * l.x() + l.z() * l.z())),
-                   btScalar(k * (l.x() * l.x() + l.y() * l.y())));
-}
+// The chassis plate's extent in its COM frame (for drawing only).
+constexpr double kDrawRear = -0.04 - RacecarWorld::kComAhead, kDrawFront = 0.365 - RacecarWorld::kComAhead;
+constexpr double kDrawHalfWidth = 0.1;
 
 }  // namespace
 
 struct Racecar::Impl {
-  World world{-kGravity, kSolverIterations};
-  btMultiBody* car = nullptr;
-  btMultiBody* ball = nullptr;
-  btMultiBodyJointMotor* drive[4] = {};
-  btMultiBodyJointMotor* steer[2] = {};
+  // Rebuilt on every reset, as racecarGymEnv's resetSimulation rebuilds the
+  // whole scene: no broadphase, manifold or solver history carries over.
+  std::unique_ptr<RacecarWorld> sim = std::make_unique<RacecarWorld>(0.0, 6.0);
   int counter = 0;
 
-  Impl() {
-    world.add_ground_plane(kGroundFriction, 0.0, 0.04);
-    const btQuaternion same(0, 0, 0, 1);
-    const btVector3 zero(0, 0, 0);
-    auto mb = std::make_unique<btMultiBody>(kLinks, btScalar(kChassisMass + kLumpedMass), kChassisInertia,
-                                            /*fixedBase=*/false, /*canSleep=*/false);
-    const btVector3 wheel_half(btScalar(kWheelRadius), btScalar(kWheelWidth / 2), btScalar(kWheelRadius));
-    const btVector3 wheel_inertia = box_inertia(wheel_half, kWheelMass);
-    const btVector3 up(0, 0, 1), axle(0, 1, 0);
-    for (int side = 0; side < 2; ++side) {
-      const double s = side == 0 ? 1.0 : -1.0;
-      const int hinge = kHinges[side], wheel = hinge + 1;
-      mb->setupRevolute(hinge, btScalar(kHingeMass), kHingeInertia, -1, same, up,
-                        btVector3(btScalar(kFrontX), btScalar(s * kHingeY), btScalar(kWheelZ)), zero, true);
-      mb->setupRevolute(wheel, btScalar(kWheelMass), wheel_inertia, hinge, same, axle,
-                        btVector3(0, btScalar(s * (kWheelY - kHingeY)), 0), zero, true);
-      mb->setupRevolute(side == 0 ? kLeftRear : kRightRear, btScalar(kWheelMass), wheel_inertia, -1, same, axle,
-                        btVector3(btScalar(kRearX), btScalar(s * kWheelY), btScalar(kWheelZ)), zero, true);
-    }
-    mb->setHasSelfCollision(false);
-    mb->finalizeMultiDof();
-    car = world.own(std::move(mb));
-    world.world().addMultiBody(car);
-    world.add_link_collider(car, -1, std::make_unique<btBoxShape>(kChassisHalf), 0.5);
-    for (int w : kWheels) {
-      auto* col = world.add_link_collider(car, w, std::make_unique<btCylinderShape>(wheel_half),
-                                          w == kLeftRear || w == kRightRear ? kRearFriction : kFrontFriction);
-      col->setContactStiffnessAndDamping(btScalar(kWheelStiffness), btScalar(kWheelDamping));
-    }
-    world.world().addMultiBodyConstraint(world.own(std::make_unique<btMultiBodyJointLimitConstraint>(
-        car, kLeftHinge, btScalar(-kSteerLimit), btScalar(kSteerLimit))));
-    for (int k = 0; k < 4; ++k) {
-      drive[k] = world.own(std::make_unique<btMultiBodyJointMotor>(car, kWheels[k], btScalar(0), btScalar(0)));
-      world.world().addMultiBodyConstraint(drive[k]);
-    }
-    for (int k = 0; k < 2; ++k) {
-      steer[k] = world.own(std::make_unique<btMultiBodyJointMotor>(car, kHinges[k], btScalar(0), btScalar(0)));
-      world.world().addMultiBodyConstraint(steer[k]);
-    }
-
-    auto bb = std::make_unique<btMultiBody>(0, btScalar(kBallMass), kBallInertia, false, false);
-    bb->finalizeMultiDof();
-    ball = world.own(std::move(bb));
-    world.world().addMultiBody(ball);
-    auto* bc = world.add_link_collider(ball, -1, std::make_unique<btSphereShape>(btScalar(kBallRadius)), kBallFriction,
-                                       0.0, bullet::kGroupProp, bullet::kGroupStatic | bullet::kGroupRobot);
-    bc->setRollingFriction(btScalar(kBallRolling));
-    bc->setSpinningFriction(btScalar(kBallSpinning));
-  }
-
-  // Every joint motor starts free (velocity control with force 0), as racecar.py's reset.
-  void release_motors() {
-    for (auto* m : drive) m->setMaxAppliedImpulse(0);
-    for (auto* m : steer) m->setMaxAppliedImpulse(0);
-  }
-
-  void apply_action(double speed, double steering) {
-    for (auto* m : drive) {
-      m->setVelocityTarget(btScalar(speed * kMaxWheelSpeed * kDriveRatio), btScalar(1.0));
-      // The ring's torque splits over the two wheels of its differential.
-      m->setMaxAppliedImpulse(btScalar(kDriveForce / 2 / kDriveRatio * kTimeStep));
-    }
-    for (auto* m : steer) {
-      m->setPositionTarget(btScalar(steering * kMaxSteer), btScalar(kSteerKp));
-      m->setVelocityTarget(0, btScalar(kSteerKd));
-      m->setMaxAppliedImpulse(btScalar(kSteerForce * kTimeStep));
-    }
-  }
-
-  void physics_step() {
-    world.world().stepSimulation(btScalar(kTimeStep), 0, btScalar(kTimeStep));
-  }
-
-  btTransform chassis_pose() const {
-    btTransform t;
-    t.setOrigin(car->getBasePos());
-    t.setRotation(car->getWorldToBaseRot().inverse());
-    return t;
-  }
-
   Vec observe() const {
-    const btVector3 p = chassis_pose().inverse() * ball->getBasePos();
+    const btVector3 p = sim->chassis_pose().inverse() * sim->ball().getBasePos();
     return {static_cast<float>(p.x()), static_cast<float>(p.y())};
-  }
-
-  // Signed distance between the chassis box and the ball's surface.
-  double distance() const {
-    const btVector3 p = chassis_pose().inverse() * ball->getBasePos();
-    btVector3 outside(0, 0, 0);
-    double inside = 1e30;
-    for (int i = 0; i < 3; ++i) {
-      const double h = kChassisHalf[i], v = p[i];
-      if (std::abs(v) > h) outside[i] = btScalar(std::abs(v) - h);
-      inside = std::min(inside, h - std::abs(v));
-    }
-    const double d = outside.length() > 0 ? outside.length() : -inside;
-    return d - kBallRadius;
   }
 };
 
@@ -185,35 +52,18 @@ Racecar::~Racecar() = default;
 
 Vec Racecar::do_reset() {
   Impl& m = *impl_;
-  btVector3 ball_pos;
+  double x, y;
   if (options_.ball) {
-    ball_pos = btVector3(btScalar((*options_.ball)[0]), btScalar((*options_.ball)[1]), 1);
+    x = (*options_.ball)[0];
+    y = (*options_.ball)[1];
   } else {
     const double dist = kBallMinDistance + (kBallMaxDistance - kBallMinDistance) * rng().uniform();
     const double ang = kUpstreamTwoPi * rng().uniform();
-    ball_pos = btVector3(btScalar(dist * std::sin(ang)), btScalar(dist * std::cos(ang)), 1);
+    x = dist * std::sin(ang);
+    y = dist * std::cos(ang);
   }
-  const btVector3 zero(0, 0, 0);
-  const btQuaternion identity(0, 0, 0, 1);
-  m.ball->setBasePos(ball_pos);
-  m.ball->setWorldToBaseRot(identity);
-  m.ball->setBaseVel(zero);
-  m.ball->setBaseOmega(zero);
-  m.car->setBasePos(kSpawn + btVector3(btScalar(kComAhead), 0, 0));
-  m.car->setWorldToBaseRot(identity);
-  m.car->setBaseVel(zero);
-  m.car->setBaseOmega(zero);
-  for (int i = 0; i < kLinks; ++i) {
-    m.car->setJointPos(i, 0);
-    m.car->setJointVel(i, 0);
-  }
-  for (btMultiBody* b : {m.car, m.ball}) {
-    b->clearForcesAndTorques();
-    bullet::update_kinematics(*b);
-  }
-  m.world.forget_contacts();
-  m.release_motors();
-  for (int i = 0; i < kSettleSteps; ++i) m.physics_step();
+  m.sim = std::make_unique<RacecarWorld>(x, y);
+  for (int i = 0; i < kSettleSteps; ++i) m.sim->step();
   m.counter = 0;
   return m.observe();
 }
@@ -229,9 +79,9 @@ StepResult Racecar::do_step(const Vec& a) {
     speed = a[0];  // upstream does not clip the continuous action
     steering = a[1];
   }
-  m.apply_action(speed, steering);
+  m.sim->apply_action(speed, steering);
   for (int i = 0; i < kActionRepeat; ++i) {
-    m.physics_step();
+    m.sim->step();
     if (m.counter > kSubstepLimit) break;
     ++m.counter;
   }
@@ -239,36 +89,51 @@ StepResult Racecar::do_step(const Vec& a) {
   r.obs = m.observe();
   // Upstream: -getClosestPoints(car, ball, 10000)[0] distance, the chassis base
   // against the ball; kNoPointsReward only when nothing is within 10 km.
-  const double d = m.distance();
-  r.reward = d > 10000.0 ? kNoPointsReward : -d;
+  const double d = m.sim->chassis_ball_distance();
+  r.reward = std::isfinite(d) ? -d : kNoPointsReward;
   // The substep counter is upstream's only end of an episode; it reports done.
   r.terminated = m.counter > kSubstepLimit;
   r.info = {{"distance", d}};
   return r;
 }
 
-double Racecar::ball_distance() const { return impl_->distance(); }
-double Racecar::chassis_mass() const { return impl_->car->getBaseMass(); }
+double Racecar::ball_distance() const { return impl_->sim->chassis_ball_distance(); }
+
+std::vector<std::array<double, 4>> Racecar::link_inertias() const {
+  const btMultiBody& car = impl_->sim->car();
+  std::vector<std::array<double, 4>> out;
+  const btVector3& base = car.getBaseInertia();
+  out.push_back({car.getBaseMass(), base.x(), base.y(), base.z()});
+  for (int i = 0; i < car.getNumLinks(); ++i) {
+    const btVector3& v = car.getLinkInertia(i);
+    out.push_back({car.getLinkMass(i), v.x(), v.y(), v.z()});
+  }
+  return out;
+}
 
 std::vector<double> Racecar::state() const {
-  const Impl& m = *impl_;
-  const btVector3 p = m.car->getBasePos(), v = m.car->getBaseVel(), w = m.car->getBaseOmega();
-  const btVector3 rpy = bullet::euler_from_quaternion(m.car->getWorldToBaseRot().inverse());
-  const btVector3 b = m.ball->getBasePos(), bv = m.ball->getBaseVel();
-  return {p.x(), p.y(), p.z(), rpy.z(), v.x(), v.y(), w.z(), m.car->getJointPos(kLeftHinge),
-          m.car->getJointPos(kRightHinge), b.x(), b.y(), b.z(), bv.x(), bv.y(), static_cast<double>(m.counter)};
+  const btMultiBody& car = impl_->sim->car();
+  const btMultiBody& ball = impl_->sim->ball();
+  const btVector3 p = car.getBasePos(), v = car.getBaseVel(), w = car.getBaseOmega();
+  const btVector3 rpy = bullet::euler_from_quaternion(car.getWorldToBaseRot().inverse());
+  const btVector3 b = ball.getBasePos(), bv = ball.getBaseVel();
+  return {p.x(), p.y(), p.z(), rpy.z(), v.x(), v.y(), w.z(), car.getJointPos(RacecarWorld::kLeftHinge),
+          car.getJointPos(RacecarWorld::kRightHinge), b.x(), b.y(), b.z(), bv.x(), bv.y(),
+          static_cast<double>(impl_->counter)};
 }
 
 nlohmann::json Racecar::save_dynamics() const {
   const Impl& m = *impl_;
-  return {{"car", bullet::save_multibody(*m.car)}, {"ball", bullet::save_multibody(*m.ball)}, {"counter", m.counter}};
+  return {{"car", bullet::save_multibody(m.sim->car())},
+          {"ball", bullet::save_multibody(m.sim->ball())},
+          {"counter", m.counter}};
 }
 
 void Racecar::load_dynamics(const nlohmann::json& s) {
   Impl& m = *impl_;
-  bullet::load_multibody(*m.car, s.at("car"));
-  bullet::load_multibody(*m.ball, s.at("ball"));
-  m.world.forget_contacts();
+  bullet::load_multibody(m.sim->car(), s.at("car"));
+  bullet::load_multibody(m.sim->ball(), s.at("ball"));
+  m.sim->world().forget_contacts();
   m.counter = s.at("counter").get<int>();
 }
 
@@ -285,21 +150,23 @@ cv::Mat Racecar::render() const {
     cv::line(img, px(g, -8), px(g, 8), grid, 1);
     cv::line(img, px(-8, g), px(8, g), grid, 1);
   }
-  const Impl& m = *impl_;
-  const btVector3 b = m.ball->getBasePos();
-  cv::circle(img, px(b.x(), b.y()), static_cast<int>(kBallRadius * scale), cv::Scalar(220, 80, 60), cv::FILLED,
-             cv::LINE_AA);
-  const btTransform t = m.chassis_pose();
+  const RacecarWorld& sim = *impl_->sim;
+  const btVector3 b = sim.ball().getBasePos();
+  cv::circle(img, px(b.x(), b.y()), static_cast<int>(RacecarWorld::kBallRadius * scale), cv::Scalar(220, 80, 60),
+             cv::FILLED, cv::LINE_AA);
+  const btTransform t = sim.chassis_pose();
   std::vector<cv::Point> box;
-  for (auto [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, -1}, {-1, 1}}) {
-    const btVector3 c = t * btVector3(kChassisHalf.x() * sx, kChassisHalf.y() * sy, 0);
+  for (auto [x, y] : {std::pair{kDrawFront, kDrawHalfWidth}, {kDrawFront, -kDrawHalfWidth},
+                      {kDrawRear, -kDrawHalfWidth}, {kDrawRear, kDrawHalfWidth}}) {
+    const btVector3 c = t * btVector3(btScalar(x), btScalar(y), 0);
     box.push_back(px(c.x(), c.y()));
   }
   cv::fillConvexPoly(img, box, cv::Scalar(40, 90, 200), cv::LINE_AA);
-  const btVector3 nose = t * btVector3(kChassisHalf.x() + 0.3, 0, 0), centre = t.getOrigin();
+  const btVector3 nose = t * btVector3(btScalar(kDrawFront + 0.3), 0, 0), centre = t.getOrigin();
   cv::line(img, px(centre.x(), centre.y()), px(nose.x(), nose.y()), cv::Scalar(20, 20, 20), 2, cv::LINE_AA);
   char text[96];
-  std::snprintf(text, sizeof text, "racecar  distance %.2f m  t %lld", impl_->distance(), static_cast<long long>(elapsed_steps()));
+  std::snprintf(text, sizeof text, "racecar  distance %.2f m  t %lld", ball_distance(),
+                static_cast<long long>(elapsed_steps()));
   cv::putText(img, text, {10, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(40, 40, 40), 1, cv::LINE_AA);
   return img;
 }

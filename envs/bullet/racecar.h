@@ -1,12 +1,12 @@
 // PyBullet's RacecarGymEnv (RacecarBulletEnv-v0) on Bullet's C++ API
-// (../shared/specs/envs.md section 3): a four-wheel Featherstone car with
-// position-controlled steering (0.5 rad per unit action) and velocity-
-// controlled drive (20 rad/s per unit action, force 20), a ball of radius 0.5
-// placed at distance U(5, 7) and a uniform angle from the env's RNG; the
+// (../shared/specs/envs.md section 3): the car of racecar_differential.urdf
+// with its two differentials (gear constraints), velocity-driven rings (20
+// rad/s per unit action, force 20) and position-controlled steering (0.5 rad
+// per unit action), built as pybullet builds it (racecar_model.h); a ball of
+// radius 0.5 at distance U(5, 7) and a uniform angle from the env's RNG; the
 // observation is the ball's (x, y) in the car frame, the reward minus the
 // chassis-to-ball surface distance; each env step is 50 physics steps of
 // 0.01 s, and the substep counter ends episodes after 21 steps, as upstream.
-// The drivetrain is simplified (no differential gears): docs/bullet.md.
 #pragma once
 
 #include <array>
@@ -26,22 +26,10 @@ struct RacecarOptions {
 
 class Racecar : public Env {
  public:
-  static constexpr double kGravity = 10.0;
-  static constexpr double kTimeStep = 0.01;
-  static constexpr int kSolverIterations = 50;
   static constexpr int kActionRepeat = 50;
   static constexpr int kSettleSteps = 100;  // physics steps after spawning, before the first observation
   // The episode ends once the substep counter passes this (step 21 runs 2 substeps).
   static constexpr int kSubstepLimit = 1000;
-  static constexpr double kMaxWheelSpeed = 20.0;  // rad/s per unit speed action
-  // Wheel speed per unit of the driven ring's speed. mvrl drives the wheels
-  // directly (no differential gears); this ratio is calibrated so that full
-  // throttle gives upstream's measured 0.95 m/s instead of 20 * 0.05 = 1.0 m/s.
-  static constexpr double kDriveRatio = 0.95;
-  static constexpr double kDriveForce = 20.0;     // the driven ring's max torque (N·m), split over 2 wheels
-  static constexpr double kMaxSteer = 0.5;        // rad per unit steering action
-  static constexpr double kSteerKp = 0.1, kSteerKd = 1.0, kSteerForce = 1e5;  // pybullet POSITION_CONTROL defaults
-  static constexpr double kBallRadius = 0.5, kBallMass = 10.0;
   static constexpr double kBallMinDistance = 5.0, kBallMaxDistance = 7.0;
   // Upstream draws the angle as 2 * 3.1415925438 * random(), not 2*pi.
   static constexpr double kUpstreamTwoPi = 2.0 * 3.1415925438;
@@ -53,12 +41,15 @@ class Racecar : public Env {
   const EnvSpec& spec() const override { return spec_; }
   // Chassis COM x, y, z, yaw, vx, vy, yaw rate; left and right steering
   // angles; ball x, y, z, vx, vy; the physics substep counter (15 values).
+  // (save_state() also holds the wheel and gear angles.)
   std::vector<double> state() const override;
   cv::Mat render() const override;  // top view, 480x480 RGB
 
   // Chassis-to-ball surface distance now (what the reward negates).
   double ball_distance() const;
-  double chassis_mass() const;
+  // Link masses and local inertia diagonals as built: the chassis, then pybullet's
+  // joint indices 0-19 (mass, Ixx, Iyy, Izz each).
+  std::vector<std::array<double, 4>> link_inertias() const;
 
  protected:
   Vec do_reset() override;
