@@ -1,4 +1,9 @@
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
 
 #include "core/config.h"
 #include "envs/bullet/hopper.h"
@@ -21,6 +26,20 @@ HopperOptions upstream_seed0() {
   HopperOptions o;
   o.init_joints = std::array<double, 3>{1.3089969 * 0.0075, 1.3089969 * 0.0329, 0.7853982 * 0.0262};
   return o;
+}
+
+// Trajectories recorded from upstream PyBullet (tests/data/record_pybullet_golden.py).
+nlohmann::json golden(const std::string& name) {
+  const std::string path = std::string(MVRL_SOURCE_DIR) + "/tests/data/" + name;
+  std::ifstream in(path);
+  if (!in) FAIL("cannot read " << path);
+  return nlohmann::json::parse(in);
+}
+
+Vec to_vec(const nlohmann::json& j) {
+  Vec v;
+  for (const auto& x : j) v.push_back(x.get<float>());
+  return v;
 }
 
 Vec random_action(mvrl::Rng& rng, int n) {
@@ -290,4 +309,121 @@ TEST_CASE("racecar: deterministic under a seed, save/restore, registry options",
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::make_env("racecar", mvrl::json{{"ball", {1.0}}}), "ball");
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::make_env("hopper", mvrl::json{{"init_joints", {0.0, 0.0}}}), "init_joints");
   REQUIRE(mvrl::make_env("hopper")->spec().max_episode_steps == 1000);
+}
+
+// ---------------------------------------------------------------------------
+// Against upstream PyBullet (pybullet_envs unmodified, bullet3 6c888f4).
+
+TEST_CASE("hopper: random-action episodes match upstream PyBullet", "[hopper][golden]") {
+  const auto g = golden("pybullet_hopper.json");
+  REQUIRE(g.at("episodes").size() >= 5);
+  int ep = 0;
+  double worst_obs = 0, worst_progress_share = 0;  // printed for docs/bullet.md
+  for (const auto& e : g.at("episodes")) {
+    CAPTURE(ep++);
+    const auto q = e.at("init_joints").get<std::vector<double>>();
+    HopperOptions o;
+    o.init_joints = std::array<double, 3>{q[0], q[1], q[2]};
+    Hopper env(o);  // a fresh env: its first episode, as upstream's
+    const auto& obs = e.at("obs");
+    const auto& rewards = e.at("rewards");
+    const auto& actions = e.at("actions");
+    auto check_obs = [&](const Vec& got, size_t t) {
+      const Vec want = to_vec(obs[t]);
+      for (size_t k = 0; k < want.size(); ++k) {
+        CAPTURE(t, k);
+        REQUIRE(got[k] == Approx(want[k]).margin(0.01));
+        worst_obs = std::max(worst_obs, static_cast<double>(std::abs(got[k] - want[k])));
+      }
+    };
+    check_obs(env.reset(0), 0);
+    int steps = 0;
+    StepResult r;
+    do {
+      const size_t t = static_cast<size_t>(steps);
+      r = env.step(to_vec(actions[t]));
+      ++steps;
+      CAPTURE(steps);
+      if (t + 1 < obs.size()) check_obs(r.obs, t + 1);
+      const auto& w = rewards[t];
+      REQUIRE(r.info.at("alive") == w[0].get<double>());
+      const double progress = w[1].get<double>();
+      // 5% of upstream's value; 0.01 absolute where it is near zero.
+      REQUIRE(r.info.at("progress") == Approx(progress).margin(std::max(0.05 * std::abs(progress), 0.01)));
+      if (std::abs(progress) > 0.05)
+        worst_progress_share = std::max(worst_progress_share, std::abs(r.info.at("progress") - progress) / std::abs(progress));
+      REQUIRE(r.info.at("electricity") == Approx(w[2].get<double>()).margin(0.01));
+      REQUIRE(r.info.at("joints_at_limit") == Approx(w[3].get<double>()).margin(1e-9));
+    } while (!r.terminated && steps < static_cast<int>(actions.size()));
+    REQUIRE(r.terminated);
+    REQUIRE(steps == e.at("length").get<int>());
+  }
+  std::printf("hopper vs pybullet: %d episodes, max |obs| error %.2g (first 10 steps), max progress error %.2g%% "
+              "of upstream's, lengths equal\n", ep, worst_obs, 100 * worst_progress_share);
+}
+
+TEST_CASE("racecar: masses and inertias are PyBullet's", "[racecar][golden]") {
+  const auto g = golden("pybullet_racecar.json");
+  Racecar env;
+  const auto built = env.link_inertias();
+  const auto& links = g.at("links");
+  REQUIRE(built.size() == links.size());
+  for (size_t i = 0; i < links.size(); ++i) {
+    CAPTURE(i, links[i].at("name").get<std::string>());
+    REQUIRE(built[i][0] == Approx(links[i].at("mass").get<double>()).epsilon(1e-6));
+    for (int k = 0; k < 3; ++k)
+      REQUIRE(built[i][1 + k] == Approx(links[i].at("inertia")[k].get<double>()).epsilon(1e-4).margin(1e-12));
+  }
+}
+
+// Upstream's car is chaotic: spawned 1-2 nm away, it ends 0.03-0.9 m from its
+// own trajectory within the episode ("upstream_spread", recorded per step).
+// mvrl builds the same physics (its settled car matches to 1e-14 m), so round-off
+// alone separates them; the tolerance is the 0.1 m plus twice that floor.
+TEST_CASE("racecar: the ball in the car frame follows upstream PyBullet within its own chaos", "[racecar][golden]") {
+  const auto g = golden("pybullet_racecar.json");
+  REQUIRE(g.at("runs").size() >= 5);
+  // Printed, so that `mvrl_tests "[golden]"` shows the margins docs/bullet.md quotes.
+  std::printf("racecar vs pybullet: run, max |ball in car frame| error (m) and step, max |reward| error, "
+              "upstream's nm-spread max, step 1 error, first step over 0.1 m\n");
+  for (const auto& run : g.at("runs")) {
+    const std::string kind = run.at("kind").get<std::string>();
+    CAPTURE(kind);
+    RacecarOptions o;
+    o.ball = std::array<double, 2>{run.at("ball")[0].get<double>(), run.at("ball")[1].get<double>()};
+    Racecar env(o);
+    const auto& obs = run.at("obs");
+    const auto& actions = run.at("actions");
+    const auto spread = run.at("upstream_spread").get<std::vector<double>>();
+    REQUIRE(actions.size() == 21);
+    REQUIRE(spread.size() == 22);
+    std::vector<double> off, reward_off;
+    std::vector<bool> done;
+    auto offset = [&](const Vec& got, size_t t) {
+      return std::hypot(got[0] - obs[t][0].get<double>(), got[1] - obs[t][1].get<double>());
+    };
+    off.push_back(offset(env.reset(0), 0));
+    for (size_t t = 0; t < actions.size(); ++t) {
+      const StepResult r = env.step(to_vec(actions[t]));
+      off.push_back(offset(r.obs, t + 1));
+      reward_off.push_back(std::abs(r.reward - run.at("reward")[t].get<double>()));
+      done.push_back(r.terminated);
+    }
+    const auto worst = std::max_element(off.begin(), off.end());
+    int first_over = -1;
+    for (size_t t = 0; t < off.size() && first_over < 0; ++t)
+      if (off[t] > 0.1) first_over = static_cast<int>(t);
+    std::printf("  %-12s %.3f (step %2d)  %.3f  %.3f  %.4f  %d\n", kind.c_str(), *worst,
+                static_cast<int>(worst - off.begin()), *std::max_element(reward_off.begin(), reward_off.end()),
+                *std::max_element(spread.begin(), spread.end()), off[1], first_over);
+    CHECK(off[0] < 1e-5);  // the settled car (the files round to 1e-6)
+    CHECK(off[1] < 0.05);  // one step: chaos has barely begun
+    for (size_t t = 0; t < off.size(); ++t) {
+      CAPTURE(t);
+      const double tolerance = 0.1 + 2 * spread[t];
+      CHECK(off[t] < tolerance);
+      if (t > 0) CHECK(reward_off[t - 1] < tolerance);
+    }
+    CHECK(done == run.at("done").get<std::vector<bool>>());
+  }
 }
