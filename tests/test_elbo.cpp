@@ -86,7 +86,7 @@ TEST_CASE("elbo: KL and likelihood terms against closed forms", "[elbo]") {
   MultiViewLossOptions o;
   o.free_bits_per_dim = 0;
   torch::manual_seed(11);
-  const SequencePass pass = sequence_pass(*model, 0, frames, actions);
+  const SequencePass pass = sequence_pass(*model, 0, frames, actions, /*states=*/false);
   torch::manual_seed(11);
   const ElboLoss e = elbo_loss(*model, 0, frames, actions, o);
   const DiagGaussian first(pass.post_mean.select(1, 0), pass.post_log_std.select(1, 0));
@@ -181,6 +181,11 @@ TEST_CASE("elbo: open-loop predictions at depth 1 are the one-step prior, deeper
   auto m2 = model->memory->step(pass.prior_mean.select(1, 2), actions.select(1, 3), s3).mean;
   auto m3 = model->memory->step(m2, actions.select(1, 4), s3).mean;
   REQUIRE(torch::allclose(depths[2].mean.select(1, 2), m3, 1e-5, 1e-6));
+  // The batched pass (no states) runs the same memory: fed the stepped
+  // pass's draws, forward_sequence gives the stepped priors.
+  MemoryState fresh;
+  const auto batched = model->memory->forward_sequence(pass.samples.narrow(1, 0, 5), actions, fresh);
+  REQUIRE(torch::allclose(batched.mean, pass.prior_mean, 1e-5, 1e-6));
   // A horizon beyond the window is capped.
   REQUIRE(open_loop_predictions(*model, pass, actions, 50).size() == 5);
 
@@ -191,7 +196,7 @@ TEST_CASE("elbo: open-loop predictions at depth 1 are the one-step prior, deeper
   torch::manual_seed(12);
   const double one = elbo_loss(*model, 0, frames, actions, o).kl.item<double>();
   torch::manual_seed(12);
-  const SequencePass p2 = sequence_pass(*model, 0, frames, actions);
+  const SequencePass p2 = sequence_pass(*model, 0, frames, actions, /*states=*/false);
   const DiagGaussian first(p2.post_mean.select(1, 0), p2.post_log_std.select(1, 0));
   const DiagGaussian rest(p2.post_mean.narrow(1, 1, 5), p2.post_log_std.narrow(1, 1, 5));
   REQUIRE(one == Approx((kl_to_standard_normal(first).sum() +

@@ -138,11 +138,19 @@ PredictionLoss prediction_loss(const MultiViewModelImpl& model, int64_t view, co
 }
 
 SequencePass sequence_pass(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
-                           const torch::Tensor& actions) {
+                           const torch::Tensor& actions, bool states) {
   check_sequence(frames, actions, "sequence_pass");
   const int64_t b = frames.size(0), t_len = frames.size(1);
   const auto q_obs = encode_sequence(model, view, frames);  // [B, T, K]
   LatentMemoryImpl& memory = *model.memory.ptr();
+  if (!states && !model.filtering()) {
+    // The posterior does not read the memory: draw every frame at once and
+    // run the memory over the sequence in one call.
+    const torch::Tensor samples = reparameterise(q_obs);
+    MemoryState state;
+    const DiagGaussian prior = memory.forward_sequence(samples.narrow(1, 0, t_len - 1), actions, state);
+    return {q_obs.mean, q_obs.log_std, samples, prior.mean, prior.log_std, {}, {}};
+  }
   MemoryState state = memory.initial_state(b, frames.device());
   std::vector<torch::Tensor> means, log_stds, samples, prior_means, prior_log_stds, hs, cs;
   for (int64_t t = 0; t < t_len; ++t) {
@@ -167,9 +175,11 @@ SequencePass sequence_pass(const MultiViewModelImpl& model, int64_t view, const 
 std::vector<DiagGaussian> open_loop_predictions(const MultiViewModelImpl& model, const SequencePass& pass,
                                                 const torch::Tensor& actions, int64_t horizon) {
   TORCH_CHECK(horizon >= 1, "open_loop_predictions: horizon must be >= 1, got ", horizon);
+  std::vector<DiagGaussian> out{DiagGaussian(pass.prior_mean, pass.prior_log_std)};
+  if (horizon == 1) return out;
+  TORCH_CHECK(pass.h.defined(), "open_loop_predictions: the pass was made without its memory states");
   const int64_t b = pass.prior_mean.size(0), steps = pass.prior_mean.size(1), k = pass.prior_mean.size(2);
   const int64_t hidden = pass.h.size(2);
-  std::vector<DiagGaussian> out{DiagGaussian(pass.prior_mean, pass.prior_log_std)};
   torch::Tensor mean = pass.prior_mean, h = pass.h, c = pass.c;
   LatentMemoryImpl& memory = *model.memory.ptr();
   for (int64_t d = 2; d <= std::min(horizon, steps); ++d) {
@@ -190,7 +200,7 @@ std::vector<DiagGaussian> open_loop_predictions(const MultiViewModelImpl& model,
 
 ElboLoss elbo_loss(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
                    const torch::Tensor& actions, const MultiViewLossOptions& options) {
-  const SequencePass pass = sequence_pass(model, view, frames, actions);
+  const SequencePass pass = sequence_pass(model, view, frames, actions, options.open_loop_horizon > 1);
   ViewModel& vm = model.view_model(view);
   const int64_t b = frames.size(0), t_len = frames.size(1), k = model.latent_dim();
   const double floor = options.free_bits_per_dim * static_cast<double>(k);

@@ -83,10 +83,13 @@ struct SequencePass {
   torch::Tensor post_mean, post_log_std;    // [B, T, K]
   torch::Tensor samples;                    // [B, T, K]
   torch::Tensor prior_mean, prior_log_std;  // [B, T-1, K]
-  torch::Tensor h, c;                       // [B, T-1, hidden]
+  torch::Tensor h, c;                       // [B, T-1, hidden] (undefined without `states`)
 };
+// `states`: also return h and c (open-loop predictions need them); without
+// them and without a filtering posterior the pass is one batched LSTM call
+// (the same numbers as stepping, other random draws).
 SequencePass sequence_pass(const MultiViewModelImpl& model, int64_t view, const torch::Tensor& frames,
-                           const torch::Tensor& actions);
+                           const torch::Tensor& actions, bool states = true);
 
 // Open-loop predictions from a pass: for depth d = 1..horizon, the memory's
 // prediction of frames d+1..T (1-based) made d steps before, rolling on its
