@@ -18,10 +18,10 @@ Cartpole::Cartpole(const CartpoleOptions& options) {
   spec_.action_space = Space::discrete(2);
   spec_.max_episode_steps = options.max_episode_steps > 0 ? options.max_episode_steps : (v0 ? 200 : 500);
   spec_.reward_threshold = v0 ? 195.0 : 475.0;
-  // The scale of each element over the states a balancing policy visits
-  // (x within +-2.4, theta within +-0.21); the paper's normalised view uses it.
-  spec_.obs_mean = {0.0f, 0.0f, 0.0f, 0.0f};
-  spec_.obs_std = {1.0f, 1.0f, 0.1f, 1.0f};
+  // Measured (mvrl_obs_stats --policy-run <cartpole_ppo.json run>/ppo/seed_0 --episodes 300; docs/normalisation.md):
+  // random actions, then the trained PPO policy; views normalise with their mixture.
+  spec_.set_observation_stats({-0.00517f, -0.001312f, -0.0007485f, -0.01713f}, {0.083f, 0.5332f, 0.09218f, 0.7902f},
+                              {0.06894f, 0.03864f, 0.0004516f, -0.000975f}, {0.111f, 0.1427f, 0.007882f, 0.1951f});
 }
 
 Vec Cartpole::observe() const {

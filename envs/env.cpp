@@ -1,8 +1,31 @@
 #include "envs/env.h"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace mvrl {
+
+void EnvSpec::set_observation_stats(const Vec& random_mean, const Vec& random_std, const Vec& policy_mean,
+                                    const Vec& policy_std) {
+  const size_t n = random_mean.size();
+  if (random_std.size() != n || policy_mean.size() != n || policy_std.size() != n)
+    throw std::invalid_argument("EnvSpec::set_observation_stats: statistics of different sizes");
+  // A constant element (std 0) keeps unit scale.
+  auto scale = [](float s) { return s > 0 ? s : 1.0f; };
+  obs_random_mean = random_mean;
+  obs_policy_mean = policy_mean;
+  obs_random_std.clear();
+  obs_policy_std.clear();
+  obs_mean.clear();
+  obs_std.clear();
+  for (size_t i = 0; i < n; ++i) {
+    obs_random_std.push_back(scale(random_std[i]));
+    obs_policy_std.push_back(scale(policy_std[i]));
+    const float d = 0.5f * (random_mean[i] - policy_mean[i]);
+    obs_mean.push_back(0.5f * (random_mean[i] + policy_mean[i]));
+    obs_std.push_back(scale(std::sqrt(0.5f * (random_std[i] * random_std[i] + policy_std[i] * policy_std[i]) + d * d)));
+  }
+}
 
 Vec Env::reset(std::optional<uint64_t> seed) {
   if (seed) {

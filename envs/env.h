@@ -30,9 +30,17 @@ struct EnvSpec {
   Space action_space;
   int64_t max_episode_steps = 0;  // 0 = no time limit
   double reward_threshold = 0.0;  // "solved" return, where the task defines one
-  // Typical per-element location and scale of observations, used by views
-  // that normalise (the paper's second view) when the config gives none.
+  // Per-element location and scale of observations, measured from rollouts
+  // by mvrl_obs_stats (docs/normalisation.md): under uniform random actions,
+  // under a trained policy, and (obs_mean / obs_std, what normalising views
+  // use unless told otherwise) their equal mixture, which keeps each
+  // element's signal both in the random rollouts a model learns from first
+  // and in the states a trained agent visits. Empty: not measured.
   Vec obs_mean, obs_std;
+  Vec obs_random_mean, obs_random_std, obs_policy_mean, obs_policy_std;
+  // Sets all three from the random and policy statistics (std 0 -> 1).
+  void set_observation_stats(const Vec& random_mean, const Vec& random_std, const Vec& policy_mean,
+                             const Vec& policy_std);
 };
 
 struct StepResult {

@@ -24,8 +24,9 @@ Space GoalObservationView::bind(const Space& input, const EnvSpec& env) {
   const auto head = [&](const Vec& v) { return v.size() == static_cast<size_t>(n) ? Vec(v.begin(), v.begin() + obs_dim_) : v; };
   EnvSpec part = env;
   part.observation_space = Space::box({obs_dim_}, head(input.low), head(input.high));
-  part.obs_mean = head(env.obs_mean);
-  part.obs_std = head(env.obs_std);
+  for (Vec EnvSpec::*stat : {&EnvSpec::obs_mean, &EnvSpec::obs_std, &EnvSpec::obs_random_mean,
+                             &EnvSpec::obs_random_std, &EnvSpec::obs_policy_mean, &EnvSpec::obs_policy_std})
+    part.*stat = head(env.*stat);
   const Space inner = inner_->bind(part.observation_space, part);
   if (inner.is_discrete() || inner.shape.size() != 1)
     throw std::invalid_argument("goal observation view: the view of the observation part must be a 1-D Box, got " +

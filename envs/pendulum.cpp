@@ -19,8 +19,10 @@ Pendulum::Pendulum(const PendulumOptions& o) : g_(o.gravity) {
   spec_.action_space = Space::box({1}, -2.0f, 2.0f);
   spec_.max_episode_steps = o.max_episode_steps;
   spec_.reward_threshold = -200.0;  // a commonly used "solved" level; Gym defines none
-  spec_.obs_mean = {0.0f, 0.0f, 0.0f};
-  spec_.obs_std = {0.7f, 0.7f, 3.0f};
+  // Measured (mvrl_obs_stats --policy-run <pendulum_ppo.json run>/ppo/seed_0 --episodes 100; docs/normalisation.md):
+  // random actions, then the trained PPO policy; views normalise with their mixture.
+  spec_.set_observation_stats({-0.4183f, -0.0008045f, -0.002735f}, {0.6015f, 0.6806f, 3.488f},
+                              {0.8445f, -0.01388f, 0.02495f}, {0.456f, 0.2805f, 1.486f});
 }
 
 void Pendulum::set_state(const std::vector<double>& s) {

@@ -21,20 +21,24 @@ void require_box(const Space& s, const std::string& view) {
 Space NormalizeView::bind(const Space& input, const EnvSpec& env) {
   require_box(input, "normalize");
   const size_t n = static_cast<size_t>(input.flat_size());
-  if (o_.mode == "fixed") {
-    if (o_.mean.empty()) o_.mean = env.obs_mean.empty() ? Vec(n, 0.0f) : env.obs_mean;
-    if (o_.std.empty()) o_.std = env.obs_std.empty() ? Vec(n, 1.0f) : env.obs_std;
+  if (o_.mode == Mode::kFixed) {
+    const bool pooled = o_.stats == Stats::kPooled, random = o_.stats == Stats::kRandom;
+    const Vec& mean = pooled ? env.obs_mean : random ? env.obs_random_mean : env.obs_policy_mean;
+    const Vec& std = pooled ? env.obs_std : random ? env.obs_random_std : env.obs_policy_std;
+    if (!pooled && (mean.empty() || std.empty()) && (o_.mean.empty() || o_.std.empty()))
+      throw std::invalid_argument(std::string("normalize view: env ") + env.id + " has no measured " +
+                                  (random ? "random" : "policy") + " statistics (give mean and std)");
+    if (o_.mean.empty()) o_.mean = mean.empty() ? Vec(n, 0.0f) : mean;
+    if (o_.std.empty()) o_.std = std.empty() ? Vec(n, 1.0f) : std;
     if (o_.mean.size() != n || o_.std.size() != n)
       throw std::invalid_argument("normalize view: mean and std need " + std::to_string(n) +
                                   " values for " + input.describe() + ", got " +
                                   std::to_string(o_.mean.size()) + " and " + std::to_string(o_.std.size()));
     for (float s : o_.std)
       if (!(s > 0)) throw std::invalid_argument("normalize view: every std must be > 0");
-  } else if (o_.mode == "running") {
+  } else {
     count_mean_.assign(n, 0.0);
     m2_.assign(n, 0.0);
-  } else {
-    throw std::invalid_argument("normalize view: mode must be \"fixed\" or \"running\"");
   }
   const float c = o_.clip > 0 ? static_cast<float>(o_.clip) : kInf;
   return Space::box(input.shape, -c, c);
@@ -43,7 +47,7 @@ Space NormalizeView::bind(const Space& input, const EnvSpec& env) {
 Vec NormalizeView::observe(const Vec& x, Rng&) {
   Vec y(x.size());
   const float c = o_.clip > 0 ? static_cast<float>(o_.clip) : kInf;
-  if (o_.mode == "fixed") {
+  if (o_.mode == Mode::kFixed) {
     for (size_t i = 0; i < x.size(); ++i) y[i] = std::clamp((x[i] - o_.mean[i]) / o_.std[i], -c, c);
     return y;
   }
@@ -141,7 +145,12 @@ namespace {
 
 NormalizeView::Options read_normalize(ConfigReader& c) {
   NormalizeView::Options o;
-  o.mode = c.string("mode", "fixed", {"fixed", "running"});
+  o.mode = c.string("mode", "fixed", {"fixed", "running"}) == "running" ? NormalizeView::Mode::kRunning
+                                                                         : NormalizeView::Mode::kFixed;
+  const std::string stats = c.string("stats", "pooled", {"pooled", "random", "policy"});
+  o.stats = stats == "random"   ? NormalizeView::Stats::kRandom
+            : stats == "policy" ? NormalizeView::Stats::kPolicy
+                                : NormalizeView::Stats::kPooled;
   auto to_vec = [](const std::vector<double>& v) { return Vec(v.begin(), v.end()); };
   o.mean = to_vec(c.numbers("mean", {}));
   o.std = to_vec(c.numbers("std", {}, Range::positive()));

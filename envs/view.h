@@ -39,14 +39,19 @@ class IdentityView : public View {
 };
 
 // (x - mean) / std, per element. mean/std come from the config or, when
-// absent, from the env's EnvSpec::obs_mean/obs_std. mode "running" instead
-// tracks mean and variance of what it sees (Welford), as VecNormalize does.
+// absent, from the env's measured statistics (`stats`: the pooled ones by
+// default, or those of random or of trained-policy rollouts; EnvSpec).
+// mode "running" instead tracks mean and variance of what it sees
+// (Welford), as VecNormalize does.
 class NormalizeView : public View {
  public:
+  enum class Mode { kFixed, kRunning };
+  enum class Stats { kPooled, kRandom, kPolicy };
   struct Options {
-    std::string mode = "fixed";  // "fixed" or "running"
-    Vec mean, std;               // fixed mode; empty = the env's
-    double clip = 10.0;          // |output| <= clip (0 = no clip)
+    Mode mode = Mode::kFixed;
+    Stats stats = Stats::kPooled;  // fixed mode without mean/std: which of the env's
+    Vec mean, std;                 // fixed mode; empty = the env's
+    double clip = 10.0;            // |output| <= clip (0 = no clip)
   };
   explicit NormalizeView(Options o) : o_(std::move(o)) {}
   std::string type() const override { return "normalize"; }

@@ -211,17 +211,21 @@ int body(int argc, char** argv) {
   out["kept_signal_r2"] = table;
   out["env_obs_std"] = current;
 
-  // A readable table on stdout.
-  std::printf("dim");
-  for (const auto& [k, v] : out["kept_signal_r2"].items()) std::printf("  %s", k.c_str());
-  std::printf("  | random mean/std");
-  if (trainer) std::printf("  | policy mean/std");
-  std::printf("\n");
+  // A markdown table on stdout: per dimension the statistics, then the
+  // signal kept by the noisy view for each (normalisation, state distribution).
+  std::printf("| dim | random mean | random std |%s", trainer ? " policy mean | policy std | pooled mean | pooled std |" : "");
+  for (const auto& [k, v] : out["kept_signal_r2"].items()) std::printf(" r2 %s |", k.c_str());
+  std::printf("\n| ---");
+  const size_t cols = 2 + (trainer ? 4 : 0) + out["kept_signal_r2"].size();
+  for (size_t c = 0; c < cols; ++c) std::printf(" | ---");
+  std::printf(" |\n");
   for (size_t i = 0; i < n; ++i) {
-    std::printf("%zu", i);
-    for (const auto& [k, v] : out["kept_signal_r2"].items()) std::printf("  %.3f", v[i].get<double>());
-    std::printf("  | %.4g %.4g", out["random"]["mean"][i].get<double>(), out["random"]["std"][i].get<double>());
-    if (trainer) std::printf("  | %.4g %.4g", out["policy"]["mean"][i].get<double>(), out["policy"]["std"][i].get<double>());
+    std::printf("| %zu | %.4g | %.4g |", i, out["random"]["mean"][i].get<double>(), out["random"]["std"][i].get<double>());
+    if (trainer)
+      std::printf(" %.4g | %.4g | %.4g | %.4g |", out["policy"]["mean"][i].get<double>(),
+                  out["policy"]["std"][i].get<double>(), out["pooled"]["mean"][i].get<double>(),
+                  out["pooled"]["std"][i].get<double>());
+    for (const auto& [k, v] : out["kept_signal_r2"].items()) std::printf(" %.3f |", v[i].get<double>());
     std::printf("\n");
   }
   if (!a.out.empty()) write_json_atomic(a.out, out);

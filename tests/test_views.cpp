@@ -67,6 +67,43 @@ TEST_CASE("views: normalise uses the env's scale by default", "[views]") {
   for (int k = 0; k < 4; ++k) REQUIRE(y[k] == Approx((x[k] - env->spec().obs_mean[k]) / env->spec().obs_std[k]));
 }
 
+TEST_CASE("views: the env's measured statistics, pooled by default, random or policy on request", "[views]") {
+  EnvSpec spec;
+  spec.id = "test";
+  spec.observation_space = Space::box({2}, -10.0f, 10.0f);
+  spec.set_observation_stats({0.0f, 1.0f}, {1.0f, 0.0f}, {2.0f, 1.0f}, {3.0f, 0.0f});
+  // The equal mixture: mean (0 + 2) / 2 = 1, var (1 + 9) / 2 + 1^2 = 6; a constant element keeps std 1.
+  REQUIRE(spec.obs_mean[0] == Approx(1.0));
+  REQUIRE(spec.obs_std[0] == Approx(std::sqrt(6.0)));
+  REQUIRE(spec.obs_mean[1] == Approx(1.0));
+  REQUIRE(spec.obs_std[1] == Approx(1.0));
+  REQUIRE(spec.obs_random_std[1] == Approx(1.0));
+  const Vec x{4.0f, 3.0f};
+  Rng rng(0);
+  auto normalised = [&](const char* stats) {
+    json cfg = {{"type", "normalize"}};
+    if (stats) cfg["stats"] = stats;
+    ConfigReader r(cfg, "view");
+    auto v = make_view(r);
+    v->bind(spec.observation_space, spec);
+    return v->observe(x, rng);
+  };
+  REQUIRE(normalised(nullptr)[0] == Approx(3.0 / std::sqrt(6.0)));
+  REQUIRE(normalised("random")[0] == Approx(4.0));
+  REQUIRE(normalised("policy")[0] == Approx(2.0 / 3.0));
+  REQUIRE(normalised("policy")[1] == Approx(2.0));
+  EnvSpec bare;
+  bare.id = "bare";
+  bare.observation_space = spec.observation_space;
+  json cfg = {{"type", "normalize"}, {"stats", "random"}};
+  ConfigReader r(cfg, "view");
+  auto v = make_view(r);
+  MVRL_REQUIRE_THROWS_CONTAINING(v->bind(bare.observation_space, bare), "has no measured random statistics");
+  json bad = {{"type", "normalize"}, {"stats", "typical"}};
+  ConfigReader rb(bad, "view");
+  MVRL_REQUIRE_THROWS_CONTAINING(make_view(rb), "stats");
+}
+
 TEST_CASE("views: deterministic under a seed", "[views]") {
   auto a = make_multi_view_env(two_view_config());
   auto b = make_multi_view_env(two_view_config());

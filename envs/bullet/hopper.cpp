@@ -189,9 +189,16 @@ Hopper::Hopper(const HopperOptions& options) : impl_(std::make_unique<Impl>()), 
   spec_.action_space = Space::box({3}, -1.0f, 1.0f);
   spec_.max_episode_steps = options.max_episode_steps;
   spec_.reward_threshold = 2500.0;
-  // pybullet_envs already scales every entry to about unit size.
-  spec_.obs_mean = Vec(15, 0.0f);
-  spec_.obs_std = Vec(15, 1.0f);
+  // Measured (mvrl_obs_stats --policy-run <hopper PPO run, original view
+  // only, 500k>/ppo/seed_0 --episodes 100; docs/normalisation.md): random
+  // actions, then the trained policy; views normalise with their mixture.
+  // pybullet_envs' scaling does not make every entry unit-sized (the z
+  // offset spreads 0.08 under random actions, joint speeds 0.03 under the
+  // policy). Entries that never move (std 0) keep unit scale.
+  spec_.set_observation_stats({-0.06973f, 0.0f, 1.0f, -0.1162f, 0.0f, -0.3716f, 0.0f, -0.332f, 0.8431f, -0.3788f, 0.7029f, -0.3834f, 0.3228f, 0.2358f, 0.4325f},
+                              {0.08488f, 0.0f, 0.0f, 0.1359f, 0.0f, 0.3496f, 0.0f, 0.3046f, 0.2127f, 0.8973f, 0.3625f, 0.6429f, 0.359f, 0.5282f, 0.4956f},
+                              {-0.3186f, 0.0f, 1.0f, -0.0009363f, 0.0f, -0.006297f, 0.0f, -0.9461f, 0.6666f, -0.00313f, 0.03431f, -0.008056f, 0.9619f, 0.004864f, 0.9949f},
+                              {0.04124f, 0.0f, 0.0f, 0.01349f, 0.0f, 0.02821f, 0.0f, 0.1344f, 0.07252f, 0.02586f, 0.09534f, 0.045f, 0.08662f, 0.03913f, 0.07103f});
 }
 
 Hopper::~Hopper() = default;
