@@ -53,6 +53,8 @@ Registry<EnvFactory>& registry() {
          // Absent: the layout's rule (current: never the start spot; 2019: any spot).
          if (o.has("goal_from_all_spots")) p.goal_from_all_spots = o.boolean("goal_from_all_spots", false);
          p.collision_reward = o.number("collision_reward", -5.0);
+         // Absent: the layout's own motion equations (current: today's; 2019: highway-env's of 2019).
+         if (o.has("dynamics")) p.dynamics = o.string("dynamics", std::string("current"), {"current", "2019"});
          return std::make_unique<ParkingEnv>(p);
        }},
       {"hopper",

@@ -1,6 +1,7 @@
 // Parking (highway-env's parking-v0): kinematics, reward, success,
 // collisions, goal sampling, time limits, goal-conditioned views.
 #include <cmath>
+#include <fstream>
 #include <set>
 
 #include "envs/parking/parking_env.h"
@@ -13,16 +14,55 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-ParkingEnv make(const std::string& layout) {
+ParkingEnv make(const std::string& layout, std::optional<std::string> dynamics = std::nullopt) {
   ParkingOptions o;
   o.layout = layout;
+  o.dynamics = std::move(dynamics);
   return ParkingEnv(o);
+}
+
+// tests/data/parking_2019_trajectories.json: action sequences replayed
+// through highway-env 7eb0d2bc's ParkingEnv.step (record_parking_2019.py).
+json recorded_2019() {
+  std::ifstream in(std::string(MVRL_SOURCE_DIR) + "/tests/data/parking_2019_trajectories.json");
+  REQUIRE(in.good());
+  return json::parse(in);
+}
+
+// Replays one recorded sequence; the largest distance (m) of the vehicle
+// from the recorded position over the sequence.
+double replay(const json& seq, const std::string& dynamics, bool check) {
+  ParkingEnv env = make("2019", dynamics);
+  env.reset(0);
+  env.set_vehicle({0, 0, seq["heading"].get<double>(), 0, false, {}});
+  env.set_goal_spot(seq["goal_spot"].get<int>());
+  const auto& spot = env.spots()[seq["goal_spot"].get<size_t>()];
+  REQUIRE(spot.x == seq["goal"][0].get<double>());
+  REQUIRE(spot.y == seq["goal"][1].get<double>());
+  REQUIRE(spot.heading == Approx(seq["goal"][2].get<double>()).margin(1e-15));
+  double worst = 0;
+  int t = 0;
+  for (const auto& step : seq["steps"]) {
+    const StepResult r = env.step({step["action"][0].get<float>(), step["action"][1].get<float>()});
+    const auto& v = env.vehicle();
+    worst = std::max(worst, std::hypot(v.x - step["x"].get<double>(), v.y - step["y"].get<double>()));
+    if (!check) continue;
+    INFO(seq["name"].get<std::string>() << " step " << t++);
+    REQUIRE(v.x == Approx(step["x"].get<double>()).margin(1e-6).epsilon(0));
+    REQUIRE(v.y == Approx(step["y"].get<double>()).margin(1e-6).epsilon(0));
+    REQUIRE(v.heading == Approx(step["heading"].get<double>()).margin(1e-6).epsilon(0));
+    REQUIRE(v.speed == Approx(step["speed"].get<double>()).margin(1e-6).epsilon(0));
+    REQUIRE(r.reward == Approx(step["reward"].get<double>()).margin(1e-6).epsilon(0));
+    REQUIRE((r.info.at("is_success") == 1.0) == step["success"].get<bool>());
+    REQUIRE_FALSE(v.crashed);
+  }
+  return worst;
 }
 
 }  // namespace
 
 TEST_CASE("parking: kinematic bicycle steps match hand computation", "[parking]") {
-  ParkingEnv env = make("2019");
+  ParkingEnv env = make("2019", "current");
   env.reset(0);
   SECTION("constant speed, no steering: 0.2 s at 10 m/s") {
     env.set_vehicle({0, 0, 0, 10, false, {}});
@@ -60,6 +100,30 @@ TEST_CASE("parking: kinematic bicycle steps match hand computation", "[parking]"
     const double v1 = 39.9 + 5.0 / 15, v2 = v1 + (40 - v1) / 15, v3 = v2 + (40 - v1) / 15;
     REQUIRE(env.vehicle().speed == Approx(v3));
   }
+}
+
+TEST_CASE("parking: the 2019 equations replay highway-env 7eb0d2bc's trajectories, today's depart by metres",
+          "[parking]") {
+  const json data = recorded_2019();
+  REQUIRE(data["sequences"].size() == 4);
+  std::map<std::string, double> today;
+  for (const auto& seq : data["sequences"]) {
+    REQUIRE(replay(seq, "2019", true) < 1e-6);
+    today[seq["name"].get<std::string>()] = replay(seq, "current", false);
+  }
+  // Today's equations (slip angle, yaw rate v sin(beta) / 2.5, clipped
+  // actions, clamp at -40) on the same actions: metres apart.
+  INFO("random " << today["random"] << ", turning " << today["turning"] << ", reverse " << today["reverse"]
+                 << ", unclipped " << today["unclipped"]);
+  for (const auto& [name, metres] : today) REQUIRE(metres > 2.0);
+  // Without a layout's default the 2019 layout takes the 2019 equations, and the current layout has none.
+  ParkingEnv plain = make("2019");
+  plain.reset(0);
+  plain.set_vehicle({0, 0, 0, 3, false, {}});
+  plain.step({0.0f, 1.0f});
+  REQUIRE(plain.vehicle().heading == Approx(9 * std::tan(kPi / 4) / 75));  // 3 frames of v tan(delta) / 5 / 15
+  MVRL_REQUIRE_THROWS_CONTAINING(make("current", "2019"), "only on the 2019 layout");
+  MVRL_REQUIRE_THROWS_CONTAINING(make_env("parking", json{{"layout", "2019"}, {"dynamics", "2018"}}), "dynamics");
 }
 
 TEST_CASE("parking: observation features and the weighted p-norm reward on hand-made states", "[parking]") {

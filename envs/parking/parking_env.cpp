@@ -106,6 +106,12 @@ ParkingEnv::ParkingEnv(const ParkingOptions& o) : options_(o) {
     for (double x : {-35.0, 35.0}) walls_.push_back({x, 0.0, kPi / 2, 42.0, 1.0});
   }
   goal_from_all_ = o.goal_from_all_spots.value_or(!current);
+  const std::string dynamics = o.dynamics.value_or(o.layout);
+  if (dynamics != "current" && dynamics != "2019")
+    throw std::invalid_argument("parking: dynamics must be \"current\" or \"2019\", got \"" + dynamics + "\"");
+  if (dynamics == "2019" && current)
+    throw std::invalid_argument("parking: dynamics \"2019\" exists only on the 2019 layout (that version had no walls)");
+  dynamics_2019_ = dynamics == "2019";
   // Current: time += 0.2 s per step until 100 s (500 steps, in the same double
   // arithmetic); 2019: the duration counted steps.
   time_step_ = current ? 0.2 : 1.0;
@@ -260,12 +266,28 @@ void ParkingEnv::frame(double& acceleration, double& steering) {
   }
 }
 
+void ParkingEnv::frame_2019(double& acceleration, double& steering) {
+  // highway-env 7eb0d2bc Vehicle.step, term by term in its order of operations.
+  if (ego_.crashed) {  // unreachable without walls, kept as the source has it
+    steering = 0;
+    acceleration = -1.0 * ego_.speed;
+  }
+  if (ego_.speed > kMaxSpeed) acceleration = std::min(acceleration, 1.0 * (kMaxSpeed - ego_.speed));
+  else if (ego_.speed < -kMaxSpeed) acceleration = std::max(acceleration, 1.0 * (kMaxSpeed - ego_.speed));  // sic: 40 - v
+  ego_.x += ego_.speed * std::cos(ego_.heading) * kDt;
+  ego_.y += ego_.speed * std::sin(ego_.heading) * kDt;
+  ego_.heading += ego_.speed * std::tan(steering) / kLength * kDt;
+  ego_.speed += acceleration * kDt;
+}
+
 StepResult ParkingEnv::do_step(const Vec& action) {
-  // Box(-1, 1) clipped, then mapped linearly to [-5, 5] m/s^2 and [-pi/4, pi/4].
-  double acceleration = std::clamp(static_cast<double>(action[0]), -1.0, 1.0) * kMaxAccel;
-  double steering = std::clamp(static_cast<double>(action[1]), -1.0, 1.0) * kMaxSteer;
+  // Mapped linearly to [-5, 5] m/s^2 and [-pi/4, pi/4]; clipped to Box(-1, 1)
+  // first except with the 2019 equations (that env passed the action on as given).
+  const double lo = dynamics_2019_ ? -kInf : -1.0, hi = dynamics_2019_ ? kInf : 1.0;
+  double acceleration = std::clamp(static_cast<double>(action[0]), lo, hi) * kMaxAccel;
+  double steering = std::clamp(static_cast<double>(action[1]), lo, hi) * kMaxSteer;
   time_ += time_step_;
-  for (int f = 0; f < kFramesPerStep; ++f) frame(acceleration, steering);
+  for (int f = 0; f < kFramesPerStep; ++f) dynamics_2019_ ? frame_2019(acceleration, steering) : frame(acceleration, steering);
   StepResult r;
   r.obs = observe();
   const double goal = goal_reward(achieved_features(), desired_features());

@@ -7,6 +7,10 @@
 // Layouts: "current" (highway-env since 2022-10: 14 spot columns, walls,
 // 100 s = 500 steps, goal never the start spot) and "2019" (the paper's:
 // 15 columns, no walls, 100 steps, goal from all 30 spots).
+// Motion equations: "current" (since 2020-04: kinematic bicycle with slip
+// angle, actions clipped) or, on the 2019 layout, "2019" (highway-env
+// 7eb0d2bc, 2019-06-05: no slip angle, yaw rate v tan(delta) / 5, actions
+// not clipped, and its reverse speed clamp a = max(a, 40 - v)).
 //
 // The observation is goal-conditioned (see envs/goal_env.h): [observation,
 // achieved_goal, desired_goal], each x, y, vx, vy, cos h, sin h divided by
@@ -30,6 +34,8 @@ struct ParkingOptions {
   // (current: no, 2019: yes).
   std::optional<bool> goal_from_all_spots;
   double collision_reward = -5.0;
+  // "current" or "2019" (only on the 2019 layout); unset = the layout's own.
+  std::optional<std::string> dynamics;
 };
 
 // A rectangle on the plane (vehicle, wall): centre, heading, length along the heading, width.
@@ -108,9 +114,11 @@ class ParkingEnv : public Env, public GoalEnv {
 
  private:
   void frame(double& acceleration, double& steering);
+  void frame_2019(double& acceleration, double& steering);
   Vec observe() const;
 
   ParkingOptions options_;
+  bool dynamics_2019_ = false;
   EnvSpec spec_;
   std::vector<Spot> spots_;
   std::vector<ParkingBox> walls_;
