@@ -195,6 +195,57 @@ TEST_CASE("ddpg-her: a short run on an easy goal task improves the test success 
   REQUIRE(after.success_rate() >= before + 0.3);
 }
 
+TEST_CASE("ddpg-her: with a replay encoding the buffer keeps raw rows and each sampled batch is encoded anew",
+          "[ddpg_her]") {
+  torch::manual_seed(5);
+  const EnvConfig cfg = point_env_config();
+  DdpgHerConfig c;
+  c.hidden = {16};
+  c.batch_size = 8;
+  c.batches = 1;
+  c.cycles = 1;
+  c.steps_per_cycle = 5;
+  auto vec = std::make_unique<VecEnv>([&] { return make_multi_view_env(cfg); }, 1, 1);
+  const auto parts = observation_part_spaces(vec->view_spaces(), 2);
+  // A stand-in encoder that changes between updates: (x, y) -> scale * (x, y, x + y).
+  double scale = 1.0;
+  std::vector<int64_t> encoded;  // rows per encode() call
+  auto encode = [&](const torch::Tensor& rows) {
+    encoded.push_back(rows.size(0));
+    return torch::cat({rows, rows.sum(1, true)}, 1) * scale;
+  };
+  auto adapter = ObservationAdapter::function(
+      [&](const VecObs& obs) { return encode(obs.views[0].narrow(1, 0, 2)); }, 3);
+  DdpgHerAgent agent(c, adapter, std::make_shared<PointGoalEnv>(), std::move(vec), 100, "train/", 1,
+                     ReplayEncoding{ObservationAdapter::single(parts, 0), encode});
+  std::vector<HerEpisode> seen;
+  agent.set_episode_observer([&](const HerEpisode& e) { seen.push_back(e); });
+  const std::string dir = mvrl_test::temp_dir("ddpg_her_replay_encoding");
+  ScalarWriter log(dir + "/scalars.csv");
+  for (int k = 0; k < 8; ++k) agent.cycle(log, 5 * k);
+  REQUIRE(agent.buffer().obs_dim() == 2);  // the raw observation part, not the 3 encoded features
+  REQUIRE_FALSE(seen.empty());
+  int64_t stored = 0;
+  for (const HerEpisode& e : seen) {
+    stored += e.obs.size(0);
+    REQUIRE(e.obs.size(1) == 2);
+    // Raw positions: every next row is the following row (moves of at most 0.1 per step).
+    REQUIRE(e.obs.slice(0, 1).equal(e.obs_next.slice(0, 0, -1)));
+    REQUIRE((e.obs_next - e.obs).abs().max().item<float>() <= 0.1f + 1e-6f);
+  }
+  REQUIRE(stored == agent.buffer().size());
+  // An update encodes the sampled rows and the next rows with the encoder as it is now.
+  encoded.clear();
+  scale = 3.0;
+  agent.update();
+  REQUIRE(encoded == std::vector<int64_t>{8, 8});
+  // The rows sampled from the buffer are what the env gave, whatever the encoder does.
+  PointGoalEnv env;
+  const HerBatch b = agent.buffer().sample(16, "none", 0, env);
+  REQUIRE(b.obs.size(1) == 2);
+  REQUIRE(b.obs.abs().max().item<float>() <= 1.0f);
+}
+
 TEST_CASE("ddpg-her: parking runs log success per view, resume exactly, and refuse non-goal envs", "[ddpg_her]") {
   const std::string dir = mvrl_test::temp_dir("ddpg_her_parking");
   json c = {{"name", "parking_test"},

@@ -121,6 +121,42 @@ TEST_CASE("mv-pt: the agent's episodes feed the policy view only, or every view 
   }
 }
 
+TEST_CASE("mv-pt: MV-PT with DDPG+HER refits its encoder on agent data", "[mv_pt]") {
+  // Algorithm 2, line 4: the model trains on D_rand and D_RL. Parking, two
+  // views, 10-step episodes; refits of 1 learner iteration every 20 interactions.
+  json env = {{"name", "parking"},
+              {"options", {{"layout", "2019"}, {"max_episode_steps", 10}}},
+              {"views", {{{"name", "original"}, {"type", "identity"}}, {{"name", "noisy"}, {"type", "paper_noisy"}}}}};
+  ConfigReader er(env, "env");
+  const EnvConfig cfg = read_env_config(er);
+  json section = {{"random_rollouts", 2},
+                  {"pretrain_iterations", 1},
+                  {"model_iterations", 1},
+                  {"model_every", 20},
+                  {"model", {{"latent_dim", 4}, {"hidden", {16}}, {"learner", {{"length", 4}, {"batch", 4}}}}},
+                  {"ddpg-her",
+                   {{"hidden", {16}}, {"batch_size", 8}, {"batches", 1}, {"cycles", 1}, {"steps_per_cycle", 1}}}};
+  ConfigReader r(section, "mv-pt-ddpg-her");
+  auto t = make_trainer("mv-pt-ddpg-her", r, TrainerContext{cfg, 0, 1000});
+  const std::string dir = mvrl_test::temp_dir("mvpt_ddpg_refit");
+  ScalarWriter log(dir + "/scalars.csv");
+  t->train_until(1, log);
+  REQUIRE(t->interactions() == 20);  // 2 random rollouts of 10 steps
+  const std::vector<int64_t> before = t->timing()["model_data_transitions"];
+  REQUIRE(before == std::vector<int64_t>{20, 20});
+  REQUIRE(t->timing()["model_updates"] == 20 + 10);  // the pretraining iteration
+  t->train_until(60, log);
+  const json timing = t->timing();
+  const std::vector<int64_t> after = timing["model_data_transitions"];
+  // The agent's finished episodes joined the policy view's data (40 steps:
+  // 4 episodes unless one parked early); the other view's data is unchanged.
+  REQUIRE(after[0] >= 20 + 30);
+  REQUIRE(after[0] <= 20 + 40);
+  REQUIRE(after[1] == 20);
+  REQUIRE(timing["model_updates"] == 3 * (20 + 10));  // refits at 40 and 60
+  REQUIRE(timing["replay_row_dim"] == 6);  // raw observation parts, encoded at sample time (latent_dim 4)
+}
+
 TEST_CASE("mv-pt: target_policy_episodes records whole episodes of the policy for the other view and counts them",
           "[mv_pt]") {
   const EnvConfig env = two_view_cartpole();

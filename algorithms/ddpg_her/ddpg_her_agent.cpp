@@ -47,8 +47,10 @@ torch::Tensor DdpgHerPolicy::act(const VecObs& obs, bool deterministic) {
 }
 
 DdpgHerAgent::DdpgHerAgent(const DdpgHerConfig& c, ObservationAdapter adapter, std::shared_ptr<const Env> goal_env,
-                           std::unique_ptr<VecEnv> env, int64_t total_interactions, std::string tag, uint64_t seed)
-    : config_(c), adapter_(std::move(adapter)), env_proto_(std::move(goal_env)), env_(std::move(env)),
+                           std::unique_ptr<VecEnv> env, int64_t total_interactions, std::string tag, uint64_t seed,
+                           std::optional<ReplayEncoding> replay)
+    : config_(c), adapter_(std::move(adapter)), replay_(std::move(replay)), env_proto_(std::move(goal_env)),
+      env_(std::move(env)),
       tag_(std::move(tag)), policy_(*this) {
   goal_env_ = env_proto_ ? as_goal_env(*env_proto_) : nullptr;
   if (!goal_env_) throw std::invalid_argument("DDPG+HER needs a goal-conditioned env (e.g. parking)");
@@ -83,7 +85,7 @@ DdpgHerAgent::DdpgHerAgent(const DdpgHerConfig& c, ObservationAdapter adapter, s
   critic_opt_ = std::make_unique<FlatAdam>(critic_->parameters(), FlatAdamOptions{c.critic_lr});
   // No bigger than this agent will ever fill.
   const int64_t capacity = std::max<int64_t>(1, std::min(c.buffer_size, total_interactions + interactions_per_cycle()));
-  buffer_ = std::make_unique<HerReplayBuffer>(capacity, adapter_.dim(), goal_dim_, action_dim_);
+  buffer_ = std::make_unique<HerReplayBuffer>(capacity, stored_adapter().dim(), goal_dim_, action_dim_);
   obs_ = env_->reset(seed);
   pending_.resize(static_cast<size_t>(env_->num_envs()));
 }
@@ -110,14 +112,14 @@ torch::Tensor DdpgHerAgent::to_env_actions(const torch::Tensor& unit) const {
 }
 
 void DdpgHerAgent::collect_step() {
-  const GoalObs cur = split_goal_obs(obs_, adapter_, goal_dim_);
-  const torch::Tensor u = actions(cur.obs, cur.desired, /*explore=*/true);
+  const GoalObs cur = split_goal_obs(obs_, stored_adapter(), goal_dim_);
+  const torch::Tensor u = actions(features(cur.obs), cur.desired, /*explore=*/true);
   VecStep s = env_->step(to_env_actions(u));
-  GoalObs next = split_goal_obs(s.obs, adapter_, goal_dim_);
+  GoalObs next = split_goal_obs(s.obs, stored_adapter(), goal_dim_);
   // An episode's last transition ends in its final observation, not the next episode's first.
   const auto ended = (s.terminated | s.truncated);
   if (!s.episodes.empty()) {
-    const GoalObs fin = split_goal_obs(s.final_obs, adapter_, goal_dim_);
+    const GoalObs fin = split_goal_obs(s.final_obs, stored_adapter(), goal_dim_);
     const auto e = ended.unsqueeze(1);
     next = {torch::where(e, fin.obs, next.obs), torch::where(e, fin.achieved, next.achieved),
             torch::where(e, fin.desired, next.desired)};
@@ -141,18 +143,19 @@ void DdpgHerAgent::finish_episode(int env, double success) {
                torch::stack(p.goal), torch::stack(p.action)};
   buffer_->store_episode(e);
   // The normalisers see what updates will see: observations, and goals both desired and achieved.
-  obs_norm_->update(e.obs.clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device()));
+  obs_norm_->update(features(e.obs).clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device()));
   goal_norm_->update(torch::cat({e.goal, e.achieved_next}).clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device()));
   period_["episodes"] += 1;
   period_["success"] += success > 0 ? 1.0 : 0.0;
   period_["episode_length"] += static_cast<double>(p.obs.size());
   p = Pending{};
+  if (observer_) observer_(e);
 }
 
 std::map<std::string, double> DdpgHerAgent::update() {
   const auto dev = runtime_device();
   const HerBatch b = buffer_->sample(config_.batch_size, config_.replay_strategy, config_.replay_k, *goal_env_);
-  const auto x = input(b.obs, b.goal), x_next = input(b.obs_next, b.goal);
+  const auto x = input(features(b.obs), b.goal), x_next = input(features(b.obs_next), b.goal);
   const auto action = b.action.to(dev), reward = b.reward.to(dev).unsqueeze(1);
   torch::Tensor target;
   {

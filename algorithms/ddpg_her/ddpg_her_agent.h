@@ -6,8 +6,10 @@
 // update. It reads top to bottom in ddpg_her_agent.cpp.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "algorithms/ddpg_her/ddpg_her_config.h"
@@ -36,6 +38,18 @@ GoalObs split_goal_obs(const VecObs& obs, const ObservationAdapter& adapter, int
 // The views' spaces with the goal entries removed, for building the adapter.
 std::vector<Space> observation_part_spaces(const std::vector<Space>& view_spaces, int64_t goal_dim);
 
+// What the replay buffer holds when it is not what the networks read. By
+// default the buffer stores the adapter's output. With a ReplayEncoding it
+// stores `stored`'s rows and `encode` turns rows into the networks' input
+// (adapter.dim() wide) when acting in training and when a batch is sampled:
+// MV-PT stores the policy view's raw observation part and encodes it with
+// its current encoder, which keeps learning on the agent's data (paper
+// algorithm 2, line 4), so no stored latent goes stale.
+struct ReplayEncoding {
+  ObservationAdapter stored;                                  // over the observation parts
+  std::function<torch::Tensor(const torch::Tensor&)> encode;  // [N, stored.dim()] -> [N, adapter.dim()]
+};
+
 class DdpgHerAgent;
 
 class DdpgHerPolicy : public Policy {
@@ -51,8 +65,11 @@ class DdpgHerPolicy : public Policy {
 class DdpgHerAgent {
  public:
   // `goal_env` gives compute_reward for relabelling (any instance of the env).
+  // `adapter` maps observations to the networks' input (test episodes use it
+  // in every view); `replay`, when given, says what the buffer stores instead.
   DdpgHerAgent(const DdpgHerConfig& config, ObservationAdapter adapter, std::shared_ptr<const Env> goal_env,
-               std::unique_ptr<VecEnv> env, int64_t total_interactions, std::string tag, uint64_t seed);
+               std::unique_ptr<VecEnv> env, int64_t total_interactions, std::string tag, uint64_t seed,
+               std::optional<ReplayEncoding> replay = std::nullopt);
 
   // One cycle; logs train/* every `cycles` cycles at `step_base` + its
   // interactions. Returns the environment interactions it used.
@@ -72,6 +89,9 @@ class DdpgHerAgent {
   // One gradient update of critic and actor on a sampled batch; the losses.
   std::map<std::string, double> update();
   void update_targets();
+  // Called with every episode the agent stores (rows as the buffer holds
+  // them, actions in [-1, 1]), after it is stored.
+  void set_episode_observer(std::function<void(const HerEpisode&)> f) { observer_ = std::move(f); }
 
   void save(CheckpointWriter& ckpt, const std::string& prefix);
   void load(CheckpointReader& ckpt, const std::string& prefix);
@@ -84,11 +104,15 @@ class DdpgHerAgent {
   };
 
   torch::Tensor input(const torch::Tensor& obs, const torch::Tensor& goal) const;  // clip, normalise, concat
+  const ObservationAdapter& stored_adapter() const { return replay_ ? replay_->stored : adapter_; }
+  torch::Tensor features(const torch::Tensor& rows) const { return replay_ ? replay_->encode(rows) : rows; }
   void collect_step();
   void finish_episode(int env, double success);
 
   DdpgHerConfig config_;
   ObservationAdapter adapter_;
+  std::optional<ReplayEncoding> replay_;
+  std::function<void(const HerEpisode&)> observer_;
   std::shared_ptr<const Env> env_proto_;
   const GoalEnv* goal_env_;
   std::unique_ptr<VecEnv> env_;

@@ -35,6 +35,7 @@ class HerReplayBuffer {
   void store_episode(const HerEpisode& e);
   int64_t size() const { return std::min(total_, capacity_); }
   int64_t stored_total() const { return total_; }  // transitions ever stored
+  int64_t obs_dim() const { return obs_dim_; }
   // Absolute [start, end) of the episode holding transition `index`.
   std::pair<int64_t, int64_t> episode_of(int64_t index) const;
 

@@ -5,10 +5,12 @@
 // methods); DDPG+HER in the policy view acts on s_t inferred from that
 // view's observation part; test episodes in view j infer s_t with view j's
 // encoder.
-//   Unlike the PPO variant the model trains on the random rollouts only
-//   (pretrain_iterations, then model_iterations after every DDPG+HER cycle on
-//   the same data): the HER buffer stores latents, so the policy's
-//   transitions are not recorded as frames.
+//   As algorithm 2 (line 4) the model trains on D_rand and D_RL: every
+//   episode the agent stores joins the model's data (its policy-view frames
+//   and actions), and `model_iterations` learner iterations run every
+//   `model_every` interactions (0: after every DDPG+HER cycle). So that the
+//   encoder can keep learning, the HER buffer stores the policy view's raw
+//   observation part and encodes it at sample time (ReplayEncoding).
 #include <chrono>
 
 #include "algorithms/ddpg_her/ddpg_her_agent.h"
@@ -23,6 +25,9 @@ namespace {
 
 struct MvPtDdpgConfig : MvPtSettings {
   DdpgHerConfig ddpg;
+  // Interactions between model refits (0: after every DDPG+HER cycle; with
+  // one-step cycles that is a refit per interaction).
+  int64_t model_every = 0;
 };
 
 // The random rollouts with each view's frames cut to its observation part.
@@ -52,8 +57,13 @@ class MvPtDdpgHerTrainer : public Trainer {
     auto adapter = ObservationAdapter::function(
         [this](const VecObs& obs) { return model_->infer(obs, c_.policy_view, training_ && c_.sample_latent()); },
         model_->latent_dim());
+    ReplayEncoding replay{ObservationAdapter::single(parts_, static_cast<int>(c.policy_view)),
+                          [this](const torch::Tensor& rows) {
+                            return model_->infer(c_.policy_view, rows, training_ && c_.sample_latent());
+                          }};
     agent_ = std::make_unique<DdpgHerAgent>(c.ddpg, adapter, proto_, std::move(vec), ctx.total_interactions, "train/",
-                                            derive_seed(ctx.seed, 31));
+                                            derive_seed(ctx.seed, 31), std::move(replay));
+    agent_->set_episode_observer([this](const HerEpisode& e) { add_to_model_data(e); });
   }
 
   int64_t interactions() const override { return interactions_; }
@@ -80,9 +90,13 @@ class MvPtDdpgHerTrainer : public Trainer {
     }
     while (interactions_ < target) {
       training_ = true;
+      const int64_t before = interactions_;
       interactions_ += agent_->cycle(log, interactions_);
       training_ = false;
-      if (c_.model_iterations > 0) {
+      // A refit whenever the count passes a multiple of model_every (a pure
+      // function of the count, so a resumed run refits where the first did).
+      const bool refit = c_.model_every == 0 || interactions_ / c_.model_every > before / c_.model_every;
+      if (c_.model_iterations > 0 && refit) {
         const auto t0 = clock::now();
         log_model(log, model_->fit(*data_, c_.model_iterations));
         model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
@@ -98,6 +112,10 @@ class MvPtDdpgHerTrainer : public Trainer {
     t["model_update_s"] = model_seconds_;
     t["model_updates"] = model_->updates();
     t["random_interactions"] = random_steps_;
+    std::vector<int64_t> data;  // transitions the model can train on, per view
+    for (int64_t v = 0; v < static_cast<int64_t>(part_dims_.size()); ++v) data.push_back(data_ ? data_->transitions(v) : 0);
+    t["model_data_transitions"] = data;
+    t["replay_row_dim"] = agent_->buffer().obs_dim();
     return t;
   }
 
@@ -123,6 +141,16 @@ class MvPtDdpgHerTrainer : public Trainer {
   }
 
  private:
+  // D_RL: the stored episode's policy-view frames (rows and the last next
+  // row) and its actions in the env's units, as the random rollouts hold them.
+  void add_to_model_data(const HerEpisode& e) {
+    Episode ep;
+    ep.frames.resize(part_dims_.size());
+    ep.frames[static_cast<size_t>(c_.policy_view)] = torch::cat({e.obs, e.obs_next.slice(0, -1)}).contiguous();
+    ep.actions = agent_->to_env_actions(e.action).contiguous();
+    data_->add(std::move(ep));
+  }
+
   void log_model(ScalarWriter& log, const ModelStats& stats) {
     for (const auto& [k, v] : stats) log.write(interactions_, "model/" + k, v);
   }
@@ -150,6 +178,7 @@ std::unique_ptr<Trainer> make_mvpt_ddpg_her_trainer(ConfigReader& section, const
   auto ddpg = section.object_or_empty("ddpg-her");
   c.ddpg = read_ddpg_her_config(ddpg);
   ddpg.finish();
+  c.model_every = section.integer("model_every", c.model_every, Range::at_least(0));
   section.finish();
   return std::make_unique<MvPtDdpgHerTrainer>(c, ctx);
 }
