@@ -54,6 +54,7 @@ double replay(const json& seq, const std::string& dynamics, bool check) {
     REQUIRE(v.speed == Approx(step["speed"].get<double>()).margin(1e-6).epsilon(0));
     REQUIRE(r.reward == Approx(step["reward"].get<double>()).margin(1e-6).epsilon(0));
     REQUIRE((r.info.at("is_success") == 1.0) == step["success"].get<bool>());
+    REQUIRE(r.terminated == step["success"].get<bool>());
     REQUIRE_FALSE(v.crashed);
   }
   return worst;
@@ -105,11 +106,14 @@ TEST_CASE("parking: kinematic bicycle steps match hand computation", "[parking]"
 TEST_CASE("parking: the 2019 equations replay highway-env 7eb0d2bc's trajectories, today's depart by metres",
           "[parking]") {
   const json data = recorded_2019();
-  REQUIRE(data["sequences"].size() == 4);
+  REQUIRE(data["sequences"].size() == 5);
   std::map<std::string, double> today;
   for (const auto& seq : data["sequences"]) {
     REQUIRE(replay(seq, "2019", true) < 1e-6);
-    today[seq["name"].get<std::string>()] = replay(seq, "current", false);
+    const std::string name = seq["name"];
+    // "parks" ends in its goal spot: success, and the episode ends.
+    REQUIRE(seq["steps"].back()["success"].get<bool>() == (name == "parks"));
+    if (name != "parks") today[name] = replay(seq, "current", false);
   }
   // Today's equations (slip angle, yaw rate v sin(beta) / 2.5, clipped
   // actions, clamp at -40) on the same actions: metres apart.

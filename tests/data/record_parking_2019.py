@@ -99,6 +99,10 @@ def sequences():
     # Outside [-1, 1]: the 2019 env did not clip.
     unclipped = np.tile([1.5, -1.2], (30, 1))
     out.append(("unclipped", 5.5, 29, unclipped))
+    # Drives through spot 7 (x = -2, y = 14) and ends there with success.
+    parks = np.zeros((30, 2))
+    parks[:5, 0] = 1.0
+    out.append(("parks", np.pi / 2 + np.arctan(2 / 14), 7, parks))
     return [(n, h, g, a.astype(np.float32).astype(np.float64)) for n, h, g, a in out]
 
 
