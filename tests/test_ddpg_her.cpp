@@ -263,6 +263,7 @@ TEST_CASE("ddpg-her: parking runs log success per view, resume exactly, and refu
              {{"random_rollouts", 2},
               {"pretrain_iterations", 2},
               {"model_iterations", 1},
+              {"model_every", 100},  // refits on the agent's data every other cycle of 2 x 25 steps
               {"model", {{"latent_dim", 4}, {"hidden", {16}}, {"learner", {{"length", 4}, {"batch", 4}}}}},
               {"ddpg-her", {{"hidden", {16}}, {"batch_size", 16}, {"batches", 2}, {"cycles", 1}}}}},
             {"total_interactions", 400},
