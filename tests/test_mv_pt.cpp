@@ -144,8 +144,17 @@ TEST_CASE("mv-pt: MV-PT with DDPG+HER refits its encoder on agent data", "[mv_pt
   REQUIRE(t->interactions() == 20);  // 2 random rollouts of 10 steps
   const std::vector<int64_t> before = t->timing()["model_data_transitions"];
   REQUIRE(before == std::vector<int64_t>{20, 20});
+  REQUIRE(t->view_interactions(2) == std::vector<int64_t>{20, 20});
   REQUIRE(t->timing()["model_updates"] == 20 + 10);  // the pretraining iteration
   t->train_until(60, log);
+  // The target view's count stays at its random rollouts (the few-shot cost).
+  REQUIRE(t->view_interactions(2) == std::vector<int64_t>{t->interactions(), 20});
+  json filtered = section;
+  filtered["model"]["filtering_posterior"] = true;
+  filtered["model"]["learner"]["objective"] = "elbo";
+  ConfigReader rf(filtered, "mv-pt-ddpg-her");
+  MVRL_REQUIRE_THROWS_CONTAINING(make_trainer("mv-pt-ddpg-her", rf, TrainerContext{cfg, 0, 1000}),
+                                 "the filtering posterior is for mv-pt and mv-mb");
   const json timing = t->timing();
   const std::vector<int64_t> after = timing["model_data_transitions"];
   // The agent's finished episodes joined the policy view's data (40 steps:

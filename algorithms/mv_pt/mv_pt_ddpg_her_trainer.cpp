@@ -67,6 +67,14 @@ class MvPtDdpgHerTrainer : public Trainer {
   }
 
   int64_t interactions() const override { return interactions_; }
+  // The policy view sees every interaction; another view only the
+  // transitions the model holds of it (its random rollouts).
+  std::vector<int64_t> view_interactions(int num_views) const override {
+    std::vector<int64_t> n;
+    for (int v = 0; v < num_views; ++v)
+      n.push_back(v == c_.policy_view ? interactions_ : data_ ? data_->transitions(v) : 0);
+    return n;
+  }
 
   void train_until(int64_t target, ScalarWriter& log) override {
     using clock = std::chrono::steady_clock;
@@ -179,6 +187,11 @@ std::unique_ptr<Trainer> make_mvpt_ddpg_her_trainer(ConfigReader& section, const
   c.ddpg = read_ddpg_her_config(ddpg);
   ddpg.finish();
   c.model_every = section.integer("model_every", c.model_every, Range::at_least(0));
+  // The replay encodes stored rows one by one, without the memory state a
+  // filtering posterior reads.
+  if (c.model.filtering_posterior)
+    section.fail("model.filtering_posterior", "mv-pt-ddpg-her encodes replayed rows without their history; "
+                                              "the filtering posterior is for mv-pt and mv-mb");
   section.finish();
   return std::make_unique<MvPtDdpgHerTrainer>(c, ctx);
 }
