@@ -132,12 +132,15 @@ ParkingEnv::ParkingEnv(const ParkingOptions& o) : options_(o) {
   spec_.observation_space = Space::box({18}, low, high);
   spec_.action_space = Space::box({2}, -1.0f, 1.0f);
   spec_.reward_threshold = 0.0;  // success rate is the measure
-  // Typical scale of the scaled features over the lot (the normalised view).
-  const Vec mean{0, 0, 0, 0, 0, 0}, std{0.15f, 0.1f, 1, 1, 0.7f, 0.7f};
-  for (int part = 0; part < 3; ++part) {
-    spec_.obs_mean.insert(spec_.obs_mean.end(), mean.begin(), mean.end());
-    spec_.obs_std.insert(spec_.obs_std.end(), std.begin(), std.end());
-  }
+  // Measured on the 2019 layout with the 2019 equations (mvrl_obs_stats
+  // --policy-run <parking_ddpg_original.json run>/ddpg-her/seed_0 --episodes
+  // 100; docs/normalisation.md): random actions, then the trained DDPG+HER
+  // policy; views normalise with their mixture. The current layout uses the
+  // same (not measured there). Observation, achieved goal, desired goal.
+  spec_.set_observation_stats({0.02742f, -0.00968f, 0.06498f, -0.04743f, -0.02944f, 0.02745f, 0.02742f, -0.00968f, 0.06498f, -0.04743f, -0.02944f, 0.02745f, -0.01731f, 0.01598f, 0.0f, 0.0f, 0.0f, 0.1142f},
+                              {0.2189f, 0.2054f, 0.5733f, 0.5671f, 0.7031f, 0.71f, 0.2189f, 0.2054f, 0.5733f, 0.5671f, 0.7031f, 0.71f, 0.1632f, 0.1391f, 0.0f, 0.0f, 0.0f, 0.9935f},
+                              {-0.0186f, 0.002381f, -0.08676f, 0.05646f, -0.006972f, 0.06126f, -0.0186f, 0.002381f, -0.08676f, 0.05646f, -0.006972f, 0.06126f, -0.02995f, 0.009779f, 0.0f, 0.0f, 0.0f, 0.06985f},
+                              {0.136f, 0.08811f, 0.8655f, 0.8848f, 0.6238f, 0.7794f, 0.136f, 0.08811f, 0.8655f, 0.8848f, 0.6238f, 0.7794f, 0.1802f, 0.1397f, 0.0f, 0.0f, 0.0f, 0.9977f});
 }
 
 std::vector<double> ParkingEnv::state() const {
