@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
+#include <set>
 #include <sstream>
 #include <type_traits>
 
@@ -68,7 +70,7 @@ void ConfigReader::fail(const std::string& key, const std::string& what) const {
 }
 
 std::string ConfigReader::got(const json& v) const {
-  std::string s = v.dump();
+  std::string s = v.dump(-1, ' ', false, json::error_handler_t::replace);
   if (s.size() > 60) s = s.substr(0, 57) + "...";
   const char* type = v.is_string()            ? "string"
                      : v.is_boolean()         ? "boolean"
@@ -103,6 +105,26 @@ void check_number(const ConfigReader& r, const std::string& key, const json& v, 
   if (!range.contains(v.get<double>())) r.fail(key, expected + ", got " + got);
 }
 
+// The value of an integer-typed (already range-checked) JSON number, which
+// must be one an int64 holds exactly: a casted double beyond 2^63 is
+// undefined behaviour, and one written as a float beyond 2^53 may not be the
+// integer that was written.
+int64_t exact_integer(const ConfigReader& r, const std::string& key, const json& v, const std::string& got) {
+  constexpr double kExact = 9007199254740992.0;  // 2^53
+  if (v.is_number_unsigned()) {
+    const uint64_t u = v.get<uint64_t>();
+    if (u > static_cast<uint64_t>(std::numeric_limits<int64_t>::max()))
+      r.fail(key, "expected an integer that a 64-bit signed integer holds, got " + got);
+    return static_cast<int64_t>(u);
+  }
+  if (v.is_number_integer()) return v.get<int64_t>();
+  const double d = v.get<double>();
+  if (!(std::abs(d) < kExact))
+    r.fail(key, "expected an integer written without exponent or fraction (a float beyond 2^53 is not exact), got " +
+                    got);
+  return static_cast<int64_t>(d);
+}
+
 }  // namespace
 
 double ConfigReader::number(const std::string& key, Range r) {
@@ -117,7 +139,7 @@ int64_t ConfigReader::integer(const std::string& key, Range r) {
   const json* v = find(key);
   if (!v) fail(key, "missing required integer" + (r.describe().empty() ? "" : " " + r.describe()));
   check_number(*this, key, *v, r, true, got(*v));
-  const auto i = static_cast<int64_t>(v->get<double>());
+  const int64_t i = exact_integer(*this, key, *v, got(*v));
   (*out_)[key] = i;
   return i;
 }
@@ -179,7 +201,7 @@ std::string ConfigReader::string(const std::string& key, const std::string& def,
       std::string expected = "expected one of";
       for (size_t i = 0; i < choices.size(); ++i)
         expected += (i ? ", \"" : " \"") + choices[i] + "\"";
-      fail(key, expected + ", got \"" + s + "\"");
+      fail(key, expected + ", got " + got(json(s)));
     }
   }
   (*out_)[key] = s;
@@ -203,7 +225,10 @@ std::vector<T> ConfigReader::number_array(const std::string& key, const std::vec
   for (size_t i = 0; i < v->size(); ++i) {
     const std::string k = key + "[" + std::to_string(i) + "]";
     check_number(*this, k, (*v)[i], r, integer, got((*v)[i]));
-    out.push_back(static_cast<T>((*v)[i].get<double>()));
+    if constexpr (integer)
+      out.push_back(static_cast<T>(exact_integer(*this, k, (*v)[i], got((*v)[i]))));
+    else
+      out.push_back(static_cast<T>((*v)[i].get<double>()));
   }
   (*out_)[key] = out;
   return out;
@@ -297,14 +322,111 @@ void ConfigReader::finish() const {
   }
 }
 
-json load_json_file(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw ConfigError(file + ": cannot open config file");
-  try {
-    return json::parse(in, nullptr, true, /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
-    throw ConfigError(file + ": invalid JSON: " + e.what());
+namespace {
+
+constexpr int kMaxDepth = 64;
+
+// Tracks where the parser is, for duplicate keys and nesting depth: what
+// nlohmann accepts silently (the last duplicate wins) or recursively (a
+// deeply nested value overflows the stack when printed or destroyed).
+class StrictParse {
+ public:
+  explicit StrictParse(std::string source) : source_(std::move(source)) {}
+
+  bool operator()(int depth, json::parse_event_t event, const json& parsed) {
+    using E = json::parse_event_t;
+    switch (event) {
+      case E::object_start:
+      case E::array_start:
+        element_started();
+        if (depth >= kMaxDepth)
+          throw ConfigError(where() + ": nesting deeper than " + std::to_string(kMaxDepth) + " levels");
+        frames_.push_back({event == E::object_start, {}, {}, 0});
+        break;
+      case E::object_end:
+      case E::array_end:
+        if (!frames_.empty()) frames_.pop_back();
+        break;
+      case E::key: {
+        Frame& f = frames_.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second) throw ConfigError(where() + ": duplicate key");
+        break;
+      }
+      case E::value:
+        element_started();
+        break;
+    }
+    return true;
   }
+
+ private:
+  struct Frame {
+    bool object;
+    std::set<std::string> keys;
+    std::string key;  // objects: the key being read
+    size_t count;     // arrays: elements begun so far
+  };
+  void element_started() {
+    if (!frames_.empty() && !frames_.back().object) ++frames_.back().count;
+  }
+  // The JSON path of the current element ("env.views[1].name").
+  std::string where() const {
+    std::string p;
+    for (const auto& f : frames_) {
+      if (f.object) p += (p.empty() ? "" : ".") + f.key;
+      else p += "[" + std::to_string(f.count == 0 ? 0 : f.count - 1) + "]";
+    }
+    return p.empty() ? source_ : p;
+  }
+
+  std::string source_;
+  std::vector<Frame> frames_;
+};
+
+}  // namespace
+
+json parse_json_strict(const std::string& text, const std::string& source) {
+  try {
+    return json::parse(text, StrictParse(source), /*allow_exceptions=*/true, /*ignore_comments=*/true);
+  } catch (const json::exception& e) {
+    // parse_error, and out_of_range for a number beyond a double ("1e400").
+    throw ConfigError(source + ": invalid JSON: " + e.what());
+  }
+}
+
+json load_json_file(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ConfigError(file + ": cannot open config file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw ConfigError(file + ": cannot read config file");
+  try {
+    return parse_json_strict(ss.str(), file);
+  } catch (const ConfigError& e) {
+    // Duplicate keys and deep nesting name the JSON path; say which file too.
+    const std::string what = e.what();
+    if (what.rfind(file + ":", 0) == 0) throw;
+    throw ConfigError(file + ": " + what);
+  }
+}
+
+namespace {
+// A string value for an error message: quoted, escaped, at most 60 characters.
+std::string quoted(const std::string& s) {
+  return json(s.size() > 60 ? s.substr(0, 57) + "..." : s).dump(-1, ' ', false, json::error_handler_t::replace);
+}
+}  // namespace
+
+std::string read_run_name(ConfigReader& c, const std::string& key) {
+  const std::string name = c.string(key);
+  bool control = false;
+  for (unsigned char ch : name) control = control || ch < 0x20 || ch == 0x7f;
+  if (name.empty() || name.size() > 200 || name.find_first_of("/\\") != std::string::npos ||
+      name.find("..") != std::string::npos || control)
+    c.fail(key, "expected a directory name (1-200 characters, no '/', '\\', \"..\" or control characters), got " +
+                    quoted(name));
+  return name;
 }
 
 void apply_override(json& config, const std::string& assignment) {
@@ -315,9 +437,12 @@ void apply_override(json& config, const std::string& assignment) {
   const std::string text = assignment.substr(eq + 1);
   json value;
   try {
-    value = json::parse(text);
-  } catch (const json::parse_error&) {
-    value = text;  // a bare word is a string
+    value = parse_json_strict(text, "--set " + path);
+  } catch (const ConfigError& e) {
+    // A bare word is a string; a duplicate key or deep nesting is an error.
+    const std::string what = e.what();
+    if (what.find("invalid JSON") == std::string::npos) throw;
+    value = text;
   }
   json* node = &config;
   std::string walked;

@@ -77,6 +77,15 @@ class ConfigReader {
   std::vector<ConfigReader> objects(const std::string& key);  // array of objects, required
   std::vector<ConfigReader> objects_or(const std::string& key, const json& def);
 
+  // Accepts `key` without reading it (so finish() does not call it unknown)
+  // and leaves it out of resolved(): a comparison config's section for a
+  // method that --set methods=[...] left out.
+  void ignore(const std::string& key) { used_.insert(key); }
+  // Replaces the resolved value of a key read here: a request that cannot be
+  // met is resolved to what is done instead (PPO's fused_update on a model
+  // the fused path does not support).
+  void set_resolved(const std::string& key, const json& value) { (*out_)[key] = value; }
+
   // Errors for the first key that was never read. Call once all keys are read.
   void finish() const;
 
@@ -99,8 +108,15 @@ class ConfigReader {
   json* out_;                   // this reader's object inside root_
 };
 
-// Parses a file strictly (syntax errors name the file and position).
+// Parses a file strictly: syntax errors name the file and position; a
+// duplicate key, or nesting deeper than 64 levels, names its JSON path.
 json load_json_file(const std::string& file);
+// The same for text; `source` names it in errors.
+json parse_json_strict(const std::string& text, const std::string& source);
+
+// Reads the run name `key` (required): it names a directory under runs/, so
+// it must be non-empty, without '/', '\\', "..", or control characters.
+std::string read_run_name(ConfigReader& c, const std::string& key = "name");
 
 // Applies "a.b.c=value" to `config`; value is parsed as JSON when it parses
 // ("3", "true", "[1,2]", "\"s\""), else taken as a string. Intermediate

@@ -114,3 +114,53 @@ TEST_CASE("config: a broken JSON file names the file", "[config]") {
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_json_file(f), f + ": invalid JSON");
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_json_file(dir + "/missing.json"), "cannot open config file");
 }
+
+TEST_CASE("config: duplicate keys, deep nesting and numbers beyond a double are errors naming where", "[config]") {
+  const std::string dir = mvrl_test::temp_dir("config_strict");
+  auto load = [&](const std::string& text) {
+    const std::string f = dir + "/c.json";
+    std::ofstream(f) << text;
+    return mvrl::load_json_file(f);
+  };
+  MVRL_REQUIRE_THROWS_CONTAINING(load(R"({"ppo": {"clip": 0.1, "clip": 0.2}})"), "ppo.clip: duplicate key");
+  MVRL_REQUIRE_THROWS_CONTAINING(load(R"({"env": {"views": [{"name": "a"}, {"name": "b", "name": "c"}]}})"),
+                                 "env.views[1].name: duplicate key");
+  MVRL_REQUIRE_THROWS_CONTAINING(load(R"({"a": 1, "a": 1})"), "a: duplicate key");
+  // The same key in sibling objects is no duplicate.
+  REQUIRE(load(R"({"x": {"a": 1}, "y": {"a": 2}, "z": [{"a": 1}, {"a": 2}]})")["y"]["a"] == 2);
+  MVRL_REQUIRE_THROWS_CONTAINING(load(std::string(100, '[') + std::string(100, ']')), "nesting deeper than 64");
+  MVRL_REQUIRE_THROWS_CONTAINING(load(R"({"total_interactions": 1e400})"), "invalid JSON");
+  MVRL_REQUIRE_THROWS_CONTAINING(load(R"({"lr": NaN})"), "invalid JSON");
+  MVRL_REQUIRE_THROWS_CONTAINING(load(R"({"lr": Infinity})"), "invalid JSON");
+  json j = json::object();
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(j, R"(ppo={"a":1,"a":2})"), "a: duplicate key");
+}
+
+TEST_CASE("config: integers must be ones an int64 holds exactly", "[config]") {
+  auto read = [](const std::string& text) {
+    ConfigReader c(mvrl::parse_json_strict(text, "test"));
+    const int64_t v = c.integer("n", Range::at_least(1));
+    c.finish();
+    return v;
+  };
+  REQUIRE(read(R"({"n": 9223372036854775807})") == INT64_MAX);
+  REQUIRE(read(R"({"n": 1e15})") == 1000000000000000);
+  MVRL_REQUIRE_THROWS_CONTAINING(read(R"({"n": 9223372036854775808})"), "n: expected an integer that a 64-bit");
+  MVRL_REQUIRE_THROWS_CONTAINING(read(R"({"n": 18446744073709551616})"), "n: expected an integer written without");
+  MVRL_REQUIRE_THROWS_CONTAINING(read(R"({"n": 1e19})"), "n: expected an integer written without");
+  MVRL_REQUIRE_THROWS_CONTAINING(read(R"({"n": 9007199254740993.0})"), "n: expected an integer written without");
+  ConfigReader arr(json::parse(R"({"v": [1, 1e300]})"));
+  MVRL_REQUIRE_THROWS_CONTAINING(arr.integers("v", {}, Range::any()), "v[1]: expected an integer written without");
+}
+
+TEST_CASE("config: a run name is a plain directory name", "[config]") {
+  auto name = [](const std::string& n) {
+    ConfigReader c(json{{"name", n}});
+    return mvrl::read_run_name(c);
+  };
+  REQUIRE(name("cartpole_ppo-2.v1") == "cartpole_ppo-2.v1");
+  for (const std::string bad : std::vector<std::string>{"", "a/b", "..", "x..y", "a\\b", "/abs", "a\nb"}) {
+    INFO(bad);
+    MVRL_REQUIRE_THROWS_CONTAINING(name(bad), "name: expected a directory name");
+  }
+}
