@@ -1,17 +1,55 @@
 #include "core/checkpoint.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
+
+#include "core/resume.h"
+#include "core/rng.h"
+#include "core/run_dir.h"
+#include "core/scalars.h"
 
 namespace mvrl {
 
 namespace {
 
 constexpr const char* kMagic = "mvrl-checkpoint-v1";
+
+// After the torch archive: "MVRLSUM1", the archive's size and a 64-bit hash
+// of it (little-endian). A truncated or bit-flipped file fails the check
+// instead of loading garbage (LibTorch's zip reader skips CRCs).
+constexpr const char kTrailerMagic[9] = "MVRLSUM1";
+constexpr size_t kTrailerSize = 24;
+
+uint64_t hash_bytes(const char* data, size_t n) {
+  uint64_t h = 0x9e3779b97f4a7c15ULL ^ n;
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    uint64_t w;
+    std::memcpy(&w, data + i, 8);
+    h = mix64(h ^ w);
+  }
+  uint64_t tail = 0;
+  std::memcpy(&tail, data + i, n - i);
+  return mix64(h ^ tail ^ 0xff51afd7ed558ccdULL);
+}
+
+void put_u64(std::string& out, uint64_t v) {
+  for (int b = 0; b < 8; ++b) out += static_cast<char>((v >> (8 * b)) & 0xff);
+}
+
+std::string checksum_trailer(const char* data, size_t n) {
+  std::string t(kTrailerMagic, 8);
+  put_u64(t, n);
+  put_u64(t, hash_bytes(data, n));
+  return t;
+}
+
+bool has_checksum_trailer(const std::string& bytes) {
+  return bytes.size() >= kTrailerSize && bytes.compare(bytes.size() - kTrailerSize, 8, kTrailerMagic, 8) == 0;
+}
 
 std::string shape_str(const torch::Tensor& t) {
   std::ostringstream os;
@@ -84,29 +122,48 @@ void CheckpointWriter::add_torch_rng() {
 }
 
 void CheckpointWriter::save(const std::string& file) {
-  const std::string tmp = file + ".tmp." + std::to_string(::getpid());
+  std::string bytes;
   try {
-    archive_.save_to(tmp);
+    archive_.save_to([&](const void* data, size_t n) {
+      bytes.append(static_cast<const char*>(data), n);
+      return n;
+    });
   } catch (const c10::Error& e) {
-    std::remove(tmp.c_str());
     throw CheckpointError(file + ": cannot write checkpoint: " + e.what_without_backtrace());
   }
-  const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-  if (std::rename(tmp.c_str(), file.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw CheckpointError(file + ": cannot rename the finished checkpoint into place");
+  bytes += checksum_trailer(bytes.data(), bytes.size());
+  try {
+    write_file_atomic(file, bytes);
+  } catch (const std::runtime_error& e) {
+    throw CheckpointError(file + ": cannot write checkpoint: " + e.what());
   }
 }
 
 CheckpointReader::CheckpointReader(const std::string& file, const std::string& expected_kind)
     : file_(file) {
   if (!std::filesystem::exists(file)) throw CheckpointError(file + ": no such checkpoint");
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    if (!in) throw CheckpointError(file + ": cannot read checkpoint");
+    bytes = ss.str();
+  }
+  // Checkpoints written before the trailer existed have none and load as they are.
+  size_t archive_size = bytes.size();
+  // A trailer cut short (its magic intact, not at the end) is a truncated file.
+  const size_t tail = bytes.size() > kTrailerSize ? bytes.size() - kTrailerSize : 0;
+  const size_t magic_at = bytes.rfind(std::string(kTrailerMagic, 8));
+  if (magic_at != std::string::npos && magic_at > tail)
+    throw CheckpointError(file + ": truncated: the checksum trailer is cut short");
+  if (has_checksum_trailer(bytes)) {
+    archive_size = bytes.size() - kTrailerSize;
+    if (checksum_trailer(bytes.data(), archive_size) != bytes.substr(archive_size))
+      throw CheckpointError(file + ": checksum mismatch: the checkpoint is corrupt");
+  }
   try {
-    archive_.load_from(file);
+    archive_.load_from(bytes.data(), archive_size);
   } catch (const c10::Error& e) {
     throw CheckpointError(file + ": not a readable checkpoint (truncated or not written by mvrl): " +
                           e.what_without_backtrace());
@@ -115,7 +172,9 @@ CheckpointReader::CheckpointReader(const std::string& file, const std::string& e
   if (!archive_.try_read("mvrl.magic", magic) || !magic.isString() ||
       magic.toStringRef() != kMagic)
     throw CheckpointError(file + ": not an mvrl checkpoint (no " + kMagic + " marker)");
-  kind_ = value("mvrl.kind", "kind").toStringRef();
+  const c10::IValue kind = value("mvrl.kind", "kind");
+  if (!kind.isString()) throw CheckpointError(file + ": checkpoint kind is not a string");
+  kind_ = kind.toStringRef();
   if (!expected_kind.empty() && kind_ != expected_kind)
     throw CheckpointError(file + ": checkpoint was written by \"" + kind_ + "\", expected \"" +
                           expected_kind + "\"");
@@ -210,24 +269,20 @@ void CheckpointReader::restore_torch_rng() {
   gen.set_state(state);
 }
 
+void add_scalars_position(CheckpointWriter& ckpt, const ScalarWriter& log) {
+  ckpt.add_counter("scalars_bytes", log.bytes());
+}
+
+void restore_scalars_position(CheckpointReader& ckpt, const std::string& file, int64_t fallback_step) {
+  if (ckpt.has("counter.scalars_bytes"))
+    truncate_scalars_bytes(file, ckpt.counter("scalars_bytes"));
+  else
+    truncate_scalars(file, fallback_step);
+}
+
 std::string latest_checkpoint(const std::string& dir) {
-  namespace fs = std::filesystem;
-  if (!fs::is_directory(dir)) return "";
-  std::string best;
-  long long best_n = -1;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string f = e.path().filename().string();
-    if (f.rfind("ckpt_", 0) != 0 || f.size() < 9 || f.substr(f.size() - 3) != ".pt") continue;
-    try {
-      const long long n = std::stoll(f.substr(5, f.size() - 8));
-      if (n > best_n) {
-        best_n = n;
-        best = e.path().string();
-      }
-    } catch (const std::exception&) {
-    }
-  }
-  return best;
+  const auto all = list_checkpoints(dir);
+  return all.empty() ? "" : all.back().second;
 }
 
 }  // namespace mvrl

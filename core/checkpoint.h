@@ -1,8 +1,10 @@
 // Checkpoints: modules, optimizers, RNG states, counters, extra tensors and a
-// JSON blob, in one torch::serialize archive. Saving is atomic (temporary
-// file, fsync, rename), so a kill never leaves half a checkpoint. Loading
-// checks a magic string and each module's architecture (parameter names and
-// shapes) and says exactly what differs.
+// JSON blob, in one torch::serialize archive followed by a checksum trailer.
+// Saving is atomic (temporary file, fsync, rename, directory fsync), so a
+// kill never leaves half a checkpoint. Loading checks the checksum (a
+// truncated or bit-flipped file is refused), a magic string and each
+// module's architecture (parameter names and shapes) and says exactly what
+// differs.
 #pragma once
 
 #include <cstdint>
@@ -66,7 +68,16 @@ class CheckpointReader {
   torch::serialize::InputArchive archive_;
 };
 
-// The newest "<dir>/ckpt_<N>.pt" by N, or "" when there is none.
+class ScalarWriter;
+// The scalars log's size at this checkpoint ("counter.scalars_bytes"), so a
+// resumed run cuts the log back to exactly the rows it had here.
+void add_scalars_position(CheckpointWriter& ckpt, const ScalarWriter& log);
+// Cuts `file` back to the rows it had when `ckpt` was written; checkpoints
+// without the position drop the rows with step > `fallback_step` instead.
+void restore_scalars_position(CheckpointReader& ckpt, const std::string& file, int64_t fallback_step);
+
+// The newest "<dir>/ckpt_<N>.pt" by N, or "" when there is none (names of
+// any other form are ignored; core/resume.h).
 std::string latest_checkpoint(const std::string& dir);
 
 }  // namespace mvrl

@@ -9,10 +9,11 @@ namespace mvrl {
 
 ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage) {
   ExperimentArgs a;
+  const std::string see = " (see --help)";
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&](const std::string& flag) -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(flag + ": missing value\n" + usage);
+      if (i + 1 >= argc) throw std::invalid_argument(flag + ": missing value" + see);
       return argv[++i];
     };
     if (arg == "--help" || arg == "-h") {
@@ -26,18 +27,41 @@ ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& u
       a.out = value(arg);
     } else if (arg == "--resume") {
       a.resume = value(arg);
+    } else if (arg == "--overwrite") {
+      a.overwrite = true;
+    } else if (arg == "--check") {
+      a.check = true;
     } else if (!arg.empty() && arg[0] == '-') {
-      throw std::invalid_argument("unknown option " + arg + "\n" + usage);
+      throw std::invalid_argument("unknown option " + arg + see);
     } else if (a.config_file.empty()) {
       a.config_file = arg;
     } else {
-      throw std::invalid_argument("unexpected argument " + arg + " (config already given: " +
-                                  a.config_file + ")\n" + usage);
+      throw std::invalid_argument("unexpected argument " + arg + " (config already given: " + a.config_file + ")" +
+                                  see);
     }
   }
-  if (a.config_file.empty() && a.resume.empty())
-    throw std::invalid_argument("missing CONFIG (or --resume RUN_DIR)\n" + usage);
+  if (a.config_file.empty() && a.resume.empty()) throw std::invalid_argument("missing CONFIG (or --resume RUN_DIR)" + see);
+  if (!a.resume.empty() && !a.config_file.empty())
+    throw std::invalid_argument("--resume RUN_DIR continues the run's own config.json; drop " + a.config_file + see);
+  if (!a.resume.empty() && (!a.out.empty() || a.overwrite))
+    throw std::invalid_argument("--resume RUN_DIR writes into RUN_DIR; --out and --overwrite are for fresh runs" + see);
+  if (a.overwrite && a.out.empty() && a.config_file.empty())
+    throw std::invalid_argument("--overwrite needs a fresh run (CONFIG)" + see);
   return a;
+}
+
+int64_t parse_int_flag(const std::string& flag, const std::string& text, int64_t lo, int64_t hi) {
+  size_t used = 0;
+  long long x = 0;
+  try {
+    x = std::stoll(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || x < lo || x > hi)
+    throw std::invalid_argument(flag + ": expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                "], got \"" + text.substr(0, 40) + "\"");
+  return x;
 }
 
 json load_experiment_config(const ExperimentArgs& args) {
@@ -48,17 +72,38 @@ json load_experiment_config(const ExperimentArgs& args) {
   return config;
 }
 
+namespace {
+
+// One line, whatever the message holds (a bad key or value may carry newlines).
+std::string one_line(const std::string& s) {
+  std::string out;
+  const size_t kMax = 4000;  // a huge bad value stays readable
+  for (unsigned char c : s.size() > kMax ? s.substr(0, kMax) + "..." : s) {
+    if (c == '\n') out += "\\n";
+    else if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 int run_main(const std::string& program, int (*body)(int, char**), int argc, char** argv) {
   try {
     return body(argc, argv);
   } catch (const ConfigError& e) {
-    std::fprintf(stderr, "%s: config error: %s\n", program.c_str(), e.what());
+    std::fprintf(stderr, "%s: config error: %s\n", program.c_str(), one_line(e.what()).c_str());
     return 2;
   } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), e.what());
+    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what()).c_str());
     return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), e.what());
+    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what()).c_str());
     return 1;
   }
 }

@@ -1,7 +1,8 @@
 // Command-line handling shared by the experiment executables:
-//   EXE CONFIG.json [--set a.b=v]... [--out DIR] [--resume RUN_DIR]
+//   EXE CONFIG.json [--set a.b=v]... [--out DIR] [--overwrite] [--resume RUN_DIR] [--check]
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -14,17 +15,26 @@ struct ExperimentArgs {
   std::vector<std::string> overrides;  // "a.b=v"
   std::string out;                     // run directory (default runs/<name>)
   std::string resume;                  // run directory to continue
+  bool overwrite = false;              // a fresh run may replace the run directory's old contents
+  bool check = false;                  // read the config, build everything, exit without running
 };
 
-// Throws std::invalid_argument naming the bad flag; "--help" prints usage and exits 0.
+// Throws std::invalid_argument naming the bad flag (one line); "--help"
+// prints usage and exits 0.
 ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage);
+
+// The integer value of command-line flag `flag`: all of `text`, in [lo, hi];
+// else std::invalid_argument naming the flag.
+int64_t parse_int_flag(const std::string& flag, const std::string& text, int64_t lo,
+                       int64_t hi = INT64_MAX);
 
 // The config file with every --set applied (for --resume: the run's saved
 // config.json, then the overrides).
 json load_experiment_config(const ExperimentArgs& args);
 
-// Runs `body`, turning any exception into "error: ..." on stderr and exit code 2
-// (bad input) or 1 (anything else) instead of a crash.
+// Runs `body`, turning any exception into one line "PROGRAM: error: ..." on
+// stderr (control characters escaped) and exit code 2 (bad input) or 1
+// (anything else) instead of a crash.
 int run_main(const std::string& program, int (*body)(int, char**), int argc, char** argv);
 
 }  // namespace mvrl

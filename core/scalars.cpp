@@ -37,7 +37,12 @@ ScalarWriter::ScalarWriter(const std::string& file, bool append) : file_(file) {
   fd_ = ::open(file.c_str(), flags, 0644);
   if (fd_ < 0) throw std::runtime_error(file + ": cannot open for writing: " + std::strerror(errno));
   const off_t size = ::lseek(fd_, 0, SEEK_END);
-  if (size == 0) write_all(fd_, kHeader, file_);
+  if (size < 0) throw std::runtime_error(file + ": cannot seek: " + std::strerror(errno));
+  bytes_ = static_cast<int64_t>(size);
+  if (size == 0) {
+    write_all(fd_, kHeader, file_);
+    bytes_ = static_cast<int64_t>(std::strlen(kHeader));
+  }
 }
 
 ScalarWriter::~ScalarWriter() {
@@ -57,6 +62,7 @@ void ScalarWriter::write(int64_t step, const std::string& tag, double value) {
   // One write per row: a kill between rows never leaves half a row behind,
   // and the kernel has the row as soon as write() returns.
   write_all(fd_, std::string(buf, static_cast<size_t>(n)), file_);
+  bytes_ += n;
 }
 
 std::vector<ScalarRow> read_scalars(const std::string& file) {

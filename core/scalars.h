@@ -27,10 +27,14 @@ class ScalarWriter {
 
   void write(int64_t step, const std::string& tag, double value);
   const std::string& file() const { return file_; }
+  // The file's size so far: a checkpoint records it, and a resumed run cuts
+  // the log back to it (truncate_scalars_bytes, core/resume.h).
+  int64_t bytes() const { return bytes_; }
 
  private:
   std::string file_;
   int fd_ = -1;
+  int64_t bytes_ = 0;
 };
 
 // Rows of a scalars.csv. A missing header, a malformed complete line or an

@@ -21,12 +21,13 @@ void install_stop_handler() {
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  sa.sa_flags = SA_RESTART;  // file writes in progress finish instead of failing with EINTR
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGUSR1}) sigaction(sig, &sa, nullptr);
 }
 
 bool stop_requested() { return g_signal != 0; }
 void request_stop() { g_signal = SIGTERM; }
+void clear_stop_request() { g_signal = 0; }
 int stop_signal() { return g_signal; }
 
 }  // namespace mvrl

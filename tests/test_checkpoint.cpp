@@ -1,6 +1,8 @@
 #include <filesystem>
 
 #include "core/checkpoint.h"
+#include "core/resume.h"
+#include "core/run_dir.h"
 #include "test_helpers.h"
 
 namespace {
@@ -104,4 +106,75 @@ TEST_CASE("checkpoint: wrong architecture, truncated, foreign and missing files 
   // No temporary files left behind by the atomic save.
   for (const auto& e : std::filesystem::directory_iterator(dir))
     REQUIRE(e.path().string().find(".tmp.") == std::string::npos);
+}
+
+TEST_CASE("checkpoint: a bit flip anywhere or a cut-off end is refused by the checksum", "[checkpoint]") {
+  const std::string dir = mvrl_test::temp_dir("ckpt_sum");
+  const std::string f = dir + "/ckpt_1.pt";
+  Net a(3, 8);
+  {
+    mvrl::CheckpointWriter w("test");
+    w.add_module("net", *a);
+    w.add_counter("n", 7);
+    w.save(f);
+  }
+  std::string bytes;
+  {
+    std::ifstream in(f, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  REQUIRE(mvrl::CheckpointReader(f, "test").counter("n") == 7);
+  const std::string g = dir + "/ckpt_2.pt";
+  // Flips in the tensor data (which LibTorch's reader would load silently), the zip index, the trailer.
+  for (const size_t at : {bytes.size() / 3, bytes.size() / 2, bytes.size() - 40, bytes.size() - 10}) {
+    CAPTURE(at);
+    std::string bad = bytes;
+    bad[at] = static_cast<char>(bad[at] ^ 0x10);
+    std::ofstream(g, std::ios::binary) << bad;
+    REQUIRE_THROWS_AS(mvrl::CheckpointReader(g, "test"), mvrl::CheckpointError);
+  }
+  std::ofstream(g, std::ios::binary) << bytes.substr(0, bytes.size() - 5);
+  REQUIRE_THROWS_AS(mvrl::CheckpointReader(g, "test"), mvrl::CheckpointError);
+}
+
+TEST_CASE("checkpoint: rotation and the newest checkpoint ignore names the run did not write", "[checkpoint]") {
+  const std::string dir = mvrl_test::temp_dir("ckpt_names");
+  for (const char* name : {"ckpt_5.pt", "ckpt_40.pt", "ckpt_300.pt", "ckpt_best.pt", "ckpt_.pt", "ckpt_1e3.pt",
+                           "ckpt_99999999999999999999.pt", "ckpt_7.pt.tmp.123", "notes.txt"})
+    std::ofstream(dir + "/" + name) << "x";
+  REQUIRE(mvrl::latest_checkpoint(dir) == dir + "/ckpt_300.pt");
+  REQUIRE(mvrl::list_checkpoints(dir).size() == 3);
+  mvrl::keep_last_checkpoints(dir, 1);
+  REQUIRE_FALSE(std::filesystem::exists(dir + "/ckpt_5.pt"));
+  REQUIRE_FALSE(std::filesystem::exists(dir + "/ckpt_40.pt"));
+  REQUIRE(std::filesystem::exists(dir + "/ckpt_300.pt"));
+  REQUIRE(std::filesystem::exists(dir + "/ckpt_best.pt"));
+  // Leftovers of killed atomic writes go; everything else stays.
+  mvrl::remove_stale_temp_files(dir);
+  REQUIRE_FALSE(std::filesystem::exists(dir + "/ckpt_7.pt.tmp.123"));
+  REQUIRE(std::filesystem::exists(dir + "/notes.txt"));
+}
+
+TEST_CASE("checkpoint: resuming falls back to an older checkpoint when the newest cannot be read", "[checkpoint]") {
+  const std::string dir = mvrl_test::temp_dir("ckpt_fallback");
+  for (int n : {10, 20}) {
+    mvrl::CheckpointWriter w("test");
+    w.add_counter("n", n);
+    w.save(dir + "/ckpt_" + std::to_string(n) + ".pt");
+  }
+  std::ofstream(dir + "/ckpt_30.pt") << "garbage";
+  std::vector<int> attempts;
+  int64_t n = -1;
+  const std::string used = mvrl::resume_from_newest(dir, [&](const std::string& file, int attempt) {
+    attempts.push_back(attempt);
+    n = mvrl::CheckpointReader(file, "test").counter("n");
+  });
+  REQUIRE(used == dir + "/ckpt_20.pt");
+  REQUIRE(n == 20);
+  REQUIRE(attempts == std::vector<int>{0, 1});
+  std::ofstream(dir + "/ckpt_10.pt") << "garbage";
+  std::ofstream(dir + "/ckpt_20.pt") << "garbage";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::resume_from_newest(dir, [](const std::string& f, int) { mvrl::CheckpointReader r(f); }),
+                                 "no checkpoint can be read");
+  REQUIRE(mvrl::resume_from_newest(mvrl_test::temp_dir("ckpt_none"), [](const std::string&, int) {}) == "");
 }
