@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <numeric>
 
+#include "core/signals.h"
 #include "envs/goal_env.h"
 
 namespace mvrl {
@@ -56,6 +57,10 @@ EvalResult evaluate(Policy& policy, const EnvConfig& env, const ViewSchedule& sc
   torch::NoGradGuard no_grad;
   policy.episode_start(torch::ones({num_envs}, torch::kBool));
   while (static_cast<int>(done.size()) < episodes) {
+    if (stop_requested()) {
+      result.interrupted = true;
+      return result;
+    }
     VecStep s = vec.step(policy.act(obs, deterministic));
     torch::Tensor starts = torch::zeros({num_envs}, torch::kBool);
     for (const auto& e : s.episodes) {

@@ -8,8 +8,13 @@ namespace mvrl {
 namespace {
 void check_finite(double value) {
   if (!std::isfinite(value))
-    throw std::runtime_error("non-finite loss (" + std::to_string(value) +
-                             "): stopping; the last good checkpoint is kept");
+    throw NonFiniteLoss("non-finite loss (" + std::to_string(value) + "): stopping; the last good checkpoint is kept");
+}
+double check_finite_norm(double norm) {
+  if (!std::isfinite(norm))
+    throw NonFiniteLoss("non-finite gradient norm (" + std::to_string(norm) +
+                        "): stopping before the step; the last good checkpoint is kept");
+  return norm;
 }
 void check_finite(const torch::Tensor& loss) { check_finite(loss.item<double>()); }
 
@@ -31,7 +36,7 @@ double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientCli
   optimizer.zero_grad();
   loss.backward();
   if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
-  const double norm = optimizer.clip_grad_norm(clip.max_norm);
+  const double norm = check_finite_norm(optimizer.clip_grad_norm(clip.max_norm));
   optimizer.step();
   return norm;
 }
@@ -39,7 +44,7 @@ double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientCli
 double gradient_step(FlatAdam& optimizer, double loss, GradientClip clip) {
   check_finite(loss);
   if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
-  const double norm = optimizer.clip_grad_norm(clip.max_norm);
+  const double norm = check_finite_norm(optimizer.clip_grad_norm(clip.max_norm));
   optimizer.step();
   return norm;
 }
@@ -60,7 +65,7 @@ double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& lo
   check_finite(loss);
   clear_gradients(optimizer);
   loss.backward();
-  const double norm = clip_gradients(parameters, clip);
+  const double norm = check_finite_norm(clip_gradients(parameters, clip));
   optimizer.step();
   return norm;
 }
@@ -70,7 +75,7 @@ std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const
   for (const auto& part : parts) clear_gradients(*part.optimizer);
   loss.backward();
   std::vector<double> norms;
-  for (const auto& part : parts) norms.push_back(clip_gradients(part.parameters, part.clip));
+  for (const auto& part : parts) norms.push_back(check_finite_norm(clip_gradients(part.parameters, part.clip)));
   for (const auto& part : parts) part.optimizer->step();
   return norms;
 }

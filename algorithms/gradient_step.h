@@ -3,6 +3,7 @@
 // Every algorithm calls this, so scaling out changes this file only.
 #pragma once
 
+#include <stdexcept>
 #include <vector>
 
 #include <torch/torch.h>
@@ -11,13 +12,21 @@
 
 namespace mvrl {
 
+// A loss or gradient norm that is NaN or infinite: the step is not taken,
+// so the parameters stay finite; the experiment loop stops that run and
+// keeps its last good checkpoint.
+class NonFiniteLoss : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 struct GradientClip {
   double max_norm = 0.0;   // global L2 norm clip (0: off)
   double max_value = 0.0;  // element-wise clip to [-v, v] (0: off)
 };
 
-// Returns the global gradient norm before clipping. Throws std::runtime_error
-// when the loss is not finite (the caller keeps its last good checkpoint).
+// Returns the global gradient norm before clipping. Throws NonFiniteLoss
+// when the loss or the gradient norm is not finite, before any parameter moves.
 double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
                      const std::vector<torch::Tensor>& parameters, GradientClip clip);
 // The same with the flat-buffer Adam (the fast path for small networks).

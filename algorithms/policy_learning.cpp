@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "algorithms/evaluation.h"
+#include "algorithms/gradient_step.h"
 #include "algorithms/trainer.h"
 #include "core/checkpoint.h"
 #include "core/device.h"
@@ -20,6 +21,9 @@ namespace mvrl {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Far beyond any run, and far from int64 overflow in the loop's arithmetic.
+constexpr double kMaxInteractions = 1e15;
 
 struct EvalConfig {
   int64_t every = 0;
@@ -50,6 +54,7 @@ struct Experiment {
   double solved_success = 0;  // > 0: solved once every view's test success rate reaches it
   EvalConfig eval;
   int64_t checkpoint_every = 0;
+  double checkpoint_minutes = 10;  // also a checkpoint whenever this much time has passed (0: off)
   bool plot = true;
   bool plot_logx = false;  // interactions on a log axis (the paper's figure 5)
   RobustnessConfig robustness;
@@ -59,9 +64,7 @@ struct Experiment {
 Experiment read_experiment(const json& config) {
   ConfigReader c(config);
   Experiment e;
-  e.name = c.string("name");
-  if (e.name.empty() || e.name.find('/') != std::string::npos)
-    c.fail("name", "expected a non-empty name without '/'");
+  e.name = read_run_name(c);
   c.string("label", std::string());  // ignored here; plots read it
   e.seeds = c.integers("seeds", {0}, Range::at_least(0));
   if (e.seeds.empty()) c.fail("seeds", "expected at least one seed");
@@ -71,7 +74,7 @@ Experiment read_experiment(const json& config) {
   e.env = read_env_config(env);
   e.methods = c.strings("methods", {"random"}, trainer_methods());
   if (e.methods.empty()) c.fail("methods", "expected at least one method");
-  e.total_interactions = c.integer("total_interactions", Range::at_least(1));
+  e.total_interactions = c.integer("total_interactions", Range::closed(1, kMaxInteractions));
   e.env_threshold = c.number("solved_return", make_env(e.env.name, e.env.options)->spec().reward_threshold);
   e.solved_success = c.number("solved_success", 0.0, Range::closed(0, 1));
   auto ev = c.object_or_empty("eval");
@@ -81,6 +84,7 @@ Experiment read_experiment(const json& config) {
   e.eval.deterministic = ev.boolean("deterministic", true);
   ev.finish();
   e.checkpoint_every = c.integer("checkpoint_every", 0, Range::at_least(0));
+  e.checkpoint_minutes = c.number("checkpoint_minutes", 10.0, Range::at_least(0));
   e.plot = c.boolean("plot", true);
   e.plot_logx = c.boolean("plot_logx", false);
   if (c.has("robustness")) {
@@ -98,6 +102,10 @@ Experiment read_experiment(const json& config) {
     e.method_sections[m] = config.contains(m) ? config[m] : json::object();
     (void)sec;  // validated when the trainer is built; resolved there
   }
+  // Sections of methods left out of "methods" (--set methods=["ppo"] on a
+  // comparison config) are accepted and not run.
+  for (const auto& m : trainer_methods())
+    if (config.contains(m) && !e.method_sections.count(m)) c.ignore(m);
   c.finish();
   e.resolved = c.resolved();
   return e;
@@ -106,6 +114,7 @@ Experiment read_experiment(const json& config) {
 struct RunOutcome {
   json summary;
   bool stopped = false;
+  bool failed = false;  // a non-finite loss; summary says where
 };
 
 RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed, const std::string& dir,
@@ -120,60 +129,90 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   if (!run_config.contains("label") || run_config["label"] == "" || x.methods.size() > 1) run_config["label"] = method;
 
   RunDir run(dir);
-  torch::manual_seed(static_cast<uint64_t>(seed));
   TrainerContext ctx{x.env, static_cast<uint64_t>(seed), x.total_interactions};
-  ConfigReader section(x.method_sections.at(method), method);
-  auto trainer = make_trainer(method, section, ctx);
-  run_config[method] = section.resolved();
+  std::unique_ptr<Trainer> trainer;
+  auto build = [&] {
+    torch::manual_seed(static_cast<uint64_t>(seed));
+    ConfigReader section(x.method_sections.at(method), method);
+    trainer = make_trainer(method, section, ctx);
+    run_config[method] = section.resolved();
+  };
+  build();
 
-  int64_t next_eval = 0, eval_index = 0;
+  // next_eval: the step of the next regular evaluation; last_eval_step: the
+  // step of the last one done (the final evaluation at total_interactions
+  // need not fall on a multiple of eval.every).
+  int64_t next_eval = 0, last_eval_step = -1;
   json last_eval = json::object(), last_success = json::object();
   int64_t solved_at = -1;
   double solved_wall = -1, resumed_wall = 0;
-  const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
-  if (!latest.empty()) {
-    CheckpointReader ck(latest, "policy_learning");
-    trainer->load(ck);
-    next_eval = ck.counter("next_eval");
-    eval_index = ck.counter("eval_index");
-    last_eval = ck.json_value("last_eval");
-    if (ck.has("json.last_success")) last_success = ck.json_value("last_success");
-    solved_at = ck.counter("solved_at");
-    solved_wall = ck.json_value("solved_wall").get<double>();
-    resumed_wall = ck.json_value("wall_time").get<double>();
-    ck.restore_torch_rng();
-    truncate_scalars(run.scalars_file(), trainer->interactions());
+  std::unique_ptr<CheckpointReader> loaded;
+  const std::string latest = !resume ? "" : resume_from_newest(run.checkpoints_dir(), [&](const std::string& file, int attempt) {
+    if (attempt > 0) build();  // a failed load may have left the trainer half-restored
+    auto ck = std::make_unique<CheckpointReader>(file, "policy_learning");
+    trainer->load(*ck);
+    next_eval = ck->counter("next_eval");
+    // Checkpoints from before last_eval_step were written right after an evaluation.
+    last_eval_step = ck->has("counter.last_eval_step") ? ck->counter("last_eval_step") : trainer->interactions();
+    last_eval = ck->json_value("last_eval");
+    if (ck->has("json.last_success")) last_success = ck->json_value("last_success");
+    solved_at = ck->counter("solved_at");
+    solved_wall = ck->json_value("solved_wall").get<double>();
+    resumed_wall = ck->json_value("wall_time").get<double>();
+    ck->restore_torch_rng();
+    loaded = std::move(ck);
+  });
+  if (loaded) {
+    restore_scalars_position(*loaded, run.scalars_file(), trainer->interactions());
+    loaded.reset();
     std::fprintf(stderr, "resuming %s from %s (%lld interactions)\n", dir.c_str(), latest.c_str(),
                  static_cast<long long>(trainer->interactions()));
   } else if (!resume || !fs::exists(run.config_file())) {
     write_json_atomic(run.config_file(), run_config);
   }
   ScalarWriter log(run.scalars_file(), /*append=*/!latest.empty());
+  const std::string about = trainer->description();
+  if (!about.empty()) std::fprintf(stderr, "%s seed %lld: %s\n", method.c_str(), static_cast<long long>(seed), about.c_str());
 
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  CheckpointSchedule schedule(x.checkpoint_every, x.checkpoint_minutes, trainer->interactions());
+  std::string last_checkpoint = latest;
   auto checkpoint = [&]() {
     CheckpointWriter ck("policy_learning");
     trainer->save(ck);
     ck.add_counter("next_eval", next_eval);
-    ck.add_counter("eval_index", eval_index);
+    ck.add_counter("last_eval_step", last_eval_step);
     ck.add_json("last_eval", last_eval);
     ck.add_json("last_success", last_success);
     ck.add_counter("solved_at", solved_at);
     ck.add_json("solved_wall", solved_wall);
     ck.add_json("wall_time", elapsed() + resumed_wall);
     ck.add_torch_rng();
-    ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(trainer->interactions()) + ".pt");
+    add_scalars_position(ck, log);
+    last_checkpoint = run.checkpoints_dir() + "/ckpt_" + std::to_string(trainer->interactions()) + ".pt";
+    ck.save(last_checkpoint);
     keep_last_checkpoints(run.checkpoints_dir(), 2);
+    schedule.written(trainer->interactions());
   };
 
   Progress progress(x.name + " " + method + " seed " + std::to_string(seed), x.total_interactions, "steps");
-  int64_t last_ckpt = trainer->interactions();
   const int64_t resumed_from = trainer->interactions();
   const int nv = static_cast<int>(x.env.view_names.size());
   double eval_seconds = 0;
-  auto evaluate_all = [&]() {
+  // One evaluation: test episodes in every view. Its rows are written
+  // together at the end, so a stop in the middle leaves none of them (and
+  // the resumed run evaluates again).
+  auto evaluate_all = [&]() -> bool {
     const double e0 = elapsed();
+    const int64_t step = trainer->interactions();
+    // Stochastic test policies draw from torch's generator: a stop in the
+    // middle puts it back, so the checkpoint holds the state the evaluation
+    // started from and the resumed run draws the same actions.
+    auto generator = at::detail::getDefaultCPUGenerator();
+    const torch::Tensor generator_state = generator.get_state();
+    std::vector<std::pair<std::string, double>> rows;
+    json eval = last_eval, success = last_success;
     double sum = 0, success_sum = 0, success_min = 1;
     int success_views = 0;
     for (int v = 0; v < nv; ++v) {
@@ -181,58 +220,98 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
       const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), 7777 + static_cast<uint64_t>(v));
       EvalResult r = evaluate(trainer->policy_for_view(v), x.env, trainer->eval_schedule(v), x.eval.episodes,
                               eval_seed, x.eval.num_envs, x.eval.deterministic);
+      if (r.interrupted) {
+        generator.set_state(generator_state);
+        return false;
+      }
       const std::string& name = x.env.view_names[static_cast<size_t>(v)];
-      log.write(trainer->interactions(), "eval/return/" + name, r.mean_return());
-      last_eval[name] = r.mean_return();
+      rows.push_back({"eval/return/" + name, r.mean_return()});
+      eval[name] = r.mean_return();
       sum += r.mean_return();
       // Goal-conditioned envs (parking) also report the test success rate.
       if (!r.successes.empty()) {
-        log.write(trainer->interactions(), "eval/success/" + name, r.success_rate());
-        last_success[name] = r.success_rate();
+        rows.push_back({"eval/success/" + name, r.success_rate()});
+        success[name] = r.success_rate();
         success_sum += r.success_rate();
         success_min = std::min(success_min, r.success_rate());
         ++success_views;
       }
     }
-    log.write(trainer->interactions(), "eval/return/mean", sum / nv);
-    last_eval["mean"] = sum / nv;
+    rows.push_back({"eval/return/mean", sum / nv});
+    eval["mean"] = sum / nv;
     if (success_views == nv) {
-      log.write(trainer->interactions(), "eval/success/mean", success_sum / nv);
-      last_success["mean"] = success_sum / nv;
+      rows.push_back({"eval/success/mean", success_sum / nv});
+      success["mean"] = success_sum / nv;
     }
+    for (const auto& [tag, value] : rows) log.write(step, tag, value);
+    last_eval = eval;
+    last_success = success;
     // The first evaluation at the env's "solved" return (CartPole-v0: 195).
     // With "solved_success" (parking: 0.9), the first with that success rate in every view instead.
     const bool solved = x.solved_success > 0 ? success_views == nv && success_min >= x.solved_success
                                              : x.env_threshold != 0 && sum / nv >= x.env_threshold;
     if (solved_at < 0 && solved) {
-      solved_at = trainer->interactions();
+      solved_at = step;
       solved_wall = elapsed() + resumed_wall;
     }
-    ++eval_index;
-    next_eval = eval_index * x.eval.every;
-    progress.update(trainer->interactions(), "eval " + std::to_string(sum / nv));
+    // Each step is evaluated once, however far a training iteration overshoots.
+    last_eval_step = step;
+    next_eval = (step / x.eval.every + 1) * x.eval.every;
+    progress.update(step, "eval " + std::to_string(sum / nv));
     eval_seconds += elapsed() - e0;
+    return true;
   };
-  // Order per chunk: train, evaluate when due, checkpoint when due. A resumed
-  // run restarts right after a checkpoint, so nothing is repeated or skipped.
-  if (latest.empty()) evaluate_all();
+  auto eval_due = [&]() {
+    const int64_t i = trainer->interactions();
+    return i >= next_eval || (i >= x.total_interactions && last_eval_step < i);
+  };
+  // Train one iteration at a time; evaluate when due; checkpoint when due,
+  // after the evaluation of that step. A resumed run restarts exactly where
+  // its checkpoint was written, so nothing is repeated or skipped.
+  RunOutcome out;
   bool stopped = false;
-  while (trainer->interactions() < x.total_interactions) {
-    if (stop_requested()) {
-      stopped = true;
-      break;
+  try {
+    while (true) {
+      if (stop_requested()) {
+        stopped = true;
+        break;
+      }
+      if (eval_due()) {
+        if (!evaluate_all()) {
+          stopped = true;
+          break;
+        }
+      } else if (trainer->interactions() >= x.total_interactions) {
+        break;
+      } else {
+        trainer->train_until(trainer->interactions() + 1, log);
+        progress.update(trainer->interactions());
+      }
+      // (The last checkpoint comes after the loop, whatever the schedule says.)
+      if (!eval_due() && trainer->interactions() < x.total_interactions && schedule.due(trainer->interactions()))
+        checkpoint();
     }
-    trainer->train_until(std::min(next_eval, x.total_interactions), log);
-    progress.update(trainer->interactions());
-    if (trainer->interactions() >= next_eval || trainer->interactions() >= x.total_interactions) evaluate_all();
-    if (x.checkpoint_every > 0 && trainer->interactions() - last_ckpt >= x.checkpoint_every) {
-      checkpoint();
-      last_ckpt = trainer->interactions();
-    }
+  } catch (const NonFiniteLoss& e) {
+    // This seed stops here; its last good checkpoint stays for inspection,
+    // and the state now (mid-update) is not saved over it.
+    progress.finish("failed");
+    std::fprintf(stderr, "%s seed %lld: %s (at %lld interactions; last checkpoint: %s)\n", method.c_str(),
+                 static_cast<long long>(seed), e.what(), static_cast<long long>(trainer->interactions()),
+                 last_checkpoint.empty() ? "none" : last_checkpoint.c_str());
+    out.failed = true;
+    out.summary = {{"method", method},
+                   {"seed", seed},
+                   {"status", "failed"},
+                   {"error", e.what()},
+                   {"failed_at_interactions", trainer->interactions()},
+                   {"last_checkpoint", last_checkpoint.empty() ? json(nullptr) : json(last_checkpoint)},
+                   {"final_eval_return", last_eval},
+                   {"final_eval_success", last_success}};
+    write_json_atomic(run.summary_file(), out.summary);
+    return out;
   }
   checkpoint();
   progress.finish(stopped ? "stopped" : "eval " + (last_eval.contains("mean") ? last_eval["mean"].dump() : "-"));
-  RunOutcome out;
   out.stopped = stopped;
   json robustness = nullptr;
   if (!stopped && !x.robustness.p.empty()) {
@@ -248,6 +327,10 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
       const uint64_t rs = derive_seed(static_cast<uint64_t>(seed), 9999);
       EvalResult r = evaluate(trainer->policy_for_view(x.robustness.view), x.env, sched, x.robustness.episodes, rs,
                               x.eval.num_envs, x.eval.deterministic);
+      if (r.interrupted) {  // stopped before the summary: the resumed run redoes this part
+        out.stopped = true;
+        return out;
+      }
       robustness["return"].push_back(r.mean_return());
     }
     std::fprintf(stderr, "robustness (%s failing, p -> return): %s\n", robustness["view"].get<std::string>().c_str(),
@@ -260,6 +343,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   };
   out.summary = {{"method", method},
                  {"seed", seed},
+                 {"status", "done"},
                  {"interactions", trainer->interactions()},
                  {"wall_time_s", elapsed() + resumed_wall},
                  {"final_eval_return", last_eval},
@@ -271,7 +355,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                  {"solved_at_interactions", solved_at >= 0 ? json(solved_at) : json(nullptr)},
                  {"solved_at_wall_time_s", solved_at >= 0 ? json(solved_wall) : json(nullptr)}};
   if (!robustness.is_null()) out.summary["robustness"] = robustness;
-  if (!stopped) write_json_atomic(run.summary_file(), out.summary);
+  if (!out.stopped) write_json_atomic(run.summary_file(), out.summary);
   return out;
 }
 
@@ -281,7 +365,6 @@ int run_policy_learning(const ExperimentArgs& args) {
   json config = load_experiment_config(args);
   Experiment x = read_experiment(config);
   init_runtime(x.threads, x.device);
-  install_stop_handler();
 
   const std::string root = !args.resume.empty() ? args.resume : (!args.out.empty() ? args.out : "runs/" + x.name);
   // Build every method once now, so a bad method section fails before any run starts.
@@ -290,6 +373,13 @@ int run_policy_learning(const ExperimentArgs& args) {
     make_trainer(m, section, TrainerContext{x.env, 0, x.total_interactions});
     x.resolved[m] = section.resolved();
   }
+  if (args.check) {
+    std::printf("%s: ok (%zu method(s) x %zu seed(s), %lld interactions each)\n", x.name.c_str(), x.methods.size(),
+                x.seeds.size(), static_cast<long long>(x.total_interactions));
+    return 0;
+  }
+  const auto lock = open_run_dir(root, !args.resume.empty(), args.overwrite);
+  install_stop_handler();
   RunDir top(root);
   write_json_atomic(top.config_file(), x.resolved);
   std::fprintf(stderr, "%s: %zu method(s) x %zu seed(s), %lld interactions each, %zu views, writing %s\n",
@@ -298,11 +388,12 @@ int run_policy_learning(const ExperimentArgs& args) {
 
   json summary = {{"name", x.name}, {"methods", json::object()}};
   std::vector<std::string> run_dirs;
+  int failed_runs = 0;
+  auto ok = [](const json& run_summary) { return run_summary.value("status", "done") != "failed"; };
   for (const auto& m : x.methods) {
-    json finals = json::array(), successes = json::array();
+    json finals = json::array(), successes = json::array(), failed = json::array();
     for (int64_t s : x.seeds) {
       const std::string dir = root + "/" + m + "/seed_" + std::to_string(s);
-      run_dirs.push_back(dir);
       json run_summary;
       if (!args.resume.empty() && fs::exists(dir + "/summary.json")) {
         run_summary = load_json_file(dir + "/summary.json");
@@ -314,10 +405,18 @@ int run_policy_learning(const ExperimentArgs& args) {
         }
         run_summary = o.summary;
       }
+      if (!ok(run_summary)) {
+        ++failed_runs;
+        failed.push_back({{"seed", s}, {"error", run_summary.value("error", "")}});
+        continue;
+      }
+      run_dirs.push_back(dir);
       finals.push_back(run_summary["final_eval_return"]);
       if (run_summary.contains("final_eval_success") && run_summary["final_eval_success"].contains("mean"))
         successes.push_back(run_summary["final_eval_success"]);
     }
+    if (!failed.empty()) summary["methods"][m]["failed_seeds"] = failed;
+    if (finals.empty()) continue;  // every seed failed: nothing to average
     if (!successes.empty()) {
       double sm = 0;
       for (const auto& f : successes) sm += f["mean"].get<double>();
@@ -389,6 +488,11 @@ int run_policy_learning(const ExperimentArgs& args) {
   }
   write_json_atomic(top.summary_file(), summary);
   std::printf("%s\n", summary.dump(2).c_str());
+  if (failed_runs > 0) {
+    std::fprintf(stderr, "%d run(s) stopped on a non-finite loss (see failed_seeds in %s)\n", failed_runs,
+                 top.summary_file().c_str());
+    return 3;
+  }
   return 0;
 }
 

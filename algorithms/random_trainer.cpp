@@ -31,8 +31,25 @@ class RandomTrainer : public Trainer {
   }
 
   Policy& policy_for_view(int) override { return policy_; }
-  void save(CheckpointWriter& ckpt) override { ckpt.add_counter("interactions", interactions_); }
-  void load(CheckpointReader& ckpt) override { interactions_ = ckpt.counter("interactions"); }
+  // The envs' states and the observations acted on next, so a resumed run
+  // continues the same episodes (actions come from torch's generator, which
+  // the experiment saves).
+  void save(CheckpointWriter& ckpt) override {
+    ckpt.add_counter("interactions", interactions_);
+    ckpt.add_json("env", vec_.save_state());
+    for (size_t j = 0; j < obs_.views.size(); ++j) ckpt.add_tensor("obs." + std::to_string(j), obs_.views[j]);
+    ckpt.add_tensor("obs.present", obs_.present);
+    ckpt.add_tensor("obs.active", obs_.active);
+  }
+  void load(CheckpointReader& ckpt) override {
+    interactions_ = ckpt.counter("interactions");
+    // Checkpoints from before the env state was saved restart the episodes.
+    if (!ckpt.has("json.env")) return;
+    vec_.load_state(ckpt.json_value("env"));
+    for (size_t j = 0; j < obs_.views.size(); ++j) obs_.views[j] = ckpt.tensor("obs." + std::to_string(j));
+    obs_.present = ckpt.tensor("obs.present");
+    obs_.active = ckpt.tensor("obs.active");
+  }
 
  private:
   VecEnv vec_;

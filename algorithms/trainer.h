@@ -21,6 +21,9 @@ class Trainer {
   // Environment interactions so far, every one counted (random rollouts too).
   virtual int64_t interactions() const = 0;
   // Learns until interactions() >= target (it may overshoot by one batch).
+  // The experiment loops call it with target = interactions() + 1, so they
+  // can stop, evaluate or checkpoint after any whole iteration; a trainer's
+  // state must therefore be complete between iterations.
   virtual void train_until(int64_t target, ScalarWriter& log) = 0;
   // The policy that acts in `view` at test time (per-view agents differ).
   virtual Policy& policy_for_view(int view) = 0;
@@ -31,6 +34,8 @@ class Trainer {
   // Where the time went (seconds in rollouts, updates, ...), for summary.json;
   // kept out of scalars.csv so that stays identical across reruns.
   virtual json timing() const { return json::object(); }
+  // A line for the run's log on how it computes (PPO: which update path).
+  virtual std::string description() const { return ""; }
   virtual void save(CheckpointWriter& ckpt) = 0;
   virtual void load(CheckpointReader& ckpt) = 0;
 };

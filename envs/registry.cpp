@@ -140,7 +140,11 @@ EnvConfig read_env_config(ConfigReader& c) {
         throw ConfigError(views[b].key_path("name") + ": duplicate view name \"" + e.view_names[b] + "\"");
   auto sched = c.object_or_empty("schedule");
   e.schedule = read_schedule(sched, static_cast<int>(views.size()));
-  e.num_envs = static_cast<int>(c.integer("num_envs", 1, Range::closed(1, 4096)));
+  // Only the random method and the Pong collector read it; a method with a
+  // count of its own refuses a different one (trainer_registry.cpp), so when
+  // the config leaves it out, the resolved config does too.
+  e.num_envs_set = c.has("num_envs");
+  if (e.num_envs_set) e.num_envs = static_cast<int>(c.integer("num_envs", Range::closed(1, 4096)));
   e.threads = static_cast<int>(c.integer("threads", 1, Range::closed(1, 256)));
   c.finish();
   return e;

@@ -32,7 +32,8 @@ struct EnvConfig {
   json views = json::array();     // resolved view objects
   std::vector<std::string> view_names;
   ViewSchedule schedule;
-  int num_envs = 1;
+  int num_envs = 1;           // "num_envs", when given
+  bool num_envs_set = false;  // whether it was (methods with their own count refuse a different one)
   int threads = 1;
 };
 

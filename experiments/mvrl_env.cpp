@@ -52,29 +52,18 @@ struct Args {
   int num_envs = 8, threads = 1;
 };
 
-int64_t parse_int(const std::string& flag, const std::string& v, int64_t lo) {
-  size_t used = 0;
-  int64_t x = 0;
-  try {
-    x = std::stoll(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || x < lo)
-    throw std::invalid_argument(flag + ": expected an integer >= " + std::to_string(lo) + ", got \"" + v + "\"");
-  return x;
-}
+int64_t parse_int(const std::string& flag, const std::string& v, int64_t lo) { return parse_int_flag(flag, v, lo); }
 
 Args parse(int argc, char** argv) {
   Args a;
-  if (argc < 2) throw std::invalid_argument(kUsage);
+  if (argc < 2) throw std::invalid_argument("missing command: rollout, bench or frames (see --help)");
   a.command = argv[1];
   if (a.command == "--help" || a.command == "-h") {
     std::puts(kUsage);
     std::exit(0);
   }
   if (a.command != "rollout" && a.command != "bench" && a.command != "frames")
-    throw std::invalid_argument("unknown command \"" + a.command + "\"\n" + kUsage);
+    throw std::invalid_argument("unknown command \"" + a.command + "\" (see --help)");
   for (int i = 2; i < argc; ++i) {
     const std::string f = argv[i];
     auto value = [&]() -> std::string {
@@ -93,7 +82,7 @@ Args parse(int argc, char** argv) {
     else if (f == "--ball") a.ball = value();
     else if (f == "--num-envs") a.num_envs = static_cast<int>(parse_int(f, value(), 1));
     else if (f == "--threads") a.threads = static_cast<int>(parse_int(f, value(), 1));
-    else throw std::invalid_argument("unknown option " + f + "\n" + kUsage);
+    else throw std::invalid_argument("unknown option " + f + " (see --help)");
   }
   return a;
 }
@@ -172,7 +161,8 @@ std::vector<Vec> read_actions(const std::string& file, const Space& space) {
     Vec a;
     float x;
     while (is >> x) a.push_back(x);
-    if (!is.eof()) throw std::invalid_argument(file + ":" + std::to_string(n) + ": not a list of numbers: " + line);
+    if (!is.eof())
+      throw std::invalid_argument(file + ":" + std::to_string(n) + ": not a list of numbers: " + line.substr(0, 80));
     const std::string bad = space.check(a, false);
     if (!bad.empty()) throw std::invalid_argument(file + ":" + std::to_string(n) + ": bad action: " + bad);
     out.push_back(a);

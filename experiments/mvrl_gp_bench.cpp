@@ -34,7 +34,7 @@ std::vector<int64_t> parse_sizes(const std::string& s) {
   std::vector<int64_t> out;
   std::stringstream ss(s);
   std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(std::stoll(item));
+  while (std::getline(ss, item, ',')) out.push_back(mvrl::parse_int_flag("--sizes", item, 1, 100000));
   if (out.empty()) throw std::invalid_argument("--sizes: expected a comma-separated list of sizes");
   return out;
 }
@@ -50,9 +50,9 @@ int body(int argc, char** argv) {
       return argv[++i];
     };
     if (a == "--sizes") sizes = parse_sizes(value());
-    else if (a == "--iterations") iterations = std::stoll(value());
-    else if (a == "--queries") queries = std::stoll(value());
-    else if (a == "--threads") threads = std::stoi(value());
+    else if (a == "--iterations") iterations = mvrl::parse_int_flag(a, value(), 1, 1000000);
+    else if (a == "--queries") queries = mvrl::parse_int_flag(a, value(), 1, 10000000);
+    else if (a == "--threads") threads = static_cast<int>(mvrl::parse_int_flag(a, value(), 1, 256));
     else throw std::invalid_argument("unknown flag " + a +
                                      " (usage: mvrl_gp_bench [--sizes 50,100] [--iterations K] [--queries M] [--threads T])");
   }

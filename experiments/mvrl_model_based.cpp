@@ -5,7 +5,7 @@
 
 namespace {
 
-const char* kUsage = "usage: mvrl_model_based CONFIG.json [--set KEY.PATH=VALUE]... [--out RUN_DIR]";
+const char* kUsage = "usage: mvrl_model_based CONFIG.json [--set KEY.PATH=VALUE]... [--out RUN_DIR [--overwrite]] [--check]";
 
 int body(int argc, char** argv) { return mvrl::run_model_based(mvrl::parse_experiment_args(argc, argv, kUsage)); }
 

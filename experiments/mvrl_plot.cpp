@@ -19,7 +19,7 @@ int body(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(a + ": missing value\n" + kUsage);
+      if (i + 1 >= argc) throw std::invalid_argument(a + ": missing value (see --help)");
       return argv[++i];
     };
     if (a == "--help" || a == "-h") {
@@ -36,12 +36,12 @@ int body(int argc, char** argv) {
     } else if (a == "--logx") {
       opt.logx = true;
     } else if (!a.empty() && a[0] == '-') {
-      throw std::invalid_argument("unknown option " + a + "\n" + kUsage);
+      throw std::invalid_argument("unknown option " + a + " (see --help)");
     } else {
       dirs.push_back(a);
     }
   }
-  if (dirs.empty()) throw std::invalid_argument(std::string("no RUN_DIR given\n") + kUsage);
+  if (dirs.empty()) throw std::invalid_argument("no RUN_DIR given (see --help)");
   const std::string png = mvrl::plot_runs(dirs, opt);
   if (png.empty()) return 1;
   std::printf("%s\n", png.c_str());

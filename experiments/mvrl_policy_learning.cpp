@@ -5,8 +5,7 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: mvrl_policy_learning CONFIG.json [--set KEY.PATH=VALUE]... [--out RUN_DIR] [--resume RUN_DIR]";
+const char* kUsage = "usage: mvrl_policy_learning CONFIG.json [--set KEY.PATH=VALUE]... [--out RUN_DIR [--overwrite]] [--resume RUN_DIR] [--check]";
 
 int body(int argc, char** argv) {
   return mvrl::run_policy_learning(mvrl::parse_experiment_args(argc, argv, kUsage));

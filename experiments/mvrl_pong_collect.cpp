@@ -12,7 +12,7 @@
 
 namespace {
 
-const char* kUsage = "usage: mvrl_pong_collect CONFIG.json [--set KEY.PATH=VALUE]... [--out DIR]";
+const char* kUsage = "usage: mvrl_pong_collect CONFIG.json [--set KEY.PATH=VALUE]... [--out DIR [--overwrite]] [--check]";
 
 int body(int argc, char** argv) {
   using namespace mvrl;
@@ -21,8 +21,14 @@ int body(int argc, char** argv) {
   const json config = load_experiment_config(args);
   ConfigReader reader(config);
   const pong::CollectConfig x = pong::read_collect_config(reader);
+  if (args.check) {
+    std::printf("%s: ok (%lld episodes)\n", x.name.c_str(), static_cast<long long>(x.episodes));
+    return 0;
+  }
   init_runtime(1, "cpu");
-  RunDir run(args.out.empty() ? "runs/" + x.name : args.out);
+  const std::string root = args.out.empty() ? "runs/" + x.name : args.out;
+  const auto lock = open_run_dir(root, /*resume=*/false, args.overwrite);
+  RunDir run(root);
   write_json_atomic(run.config_file(), reader.resolved());
   const std::string file = run.sub("dataset.mvds");
   const pong::CollectResult r = pong::collect_dataset(x, file);

@@ -6,8 +6,7 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: mvrl_pong_model CONFIG.json [--set KEY.PATH=VALUE]... [--out RUN_DIR] [--resume RUN_DIR]";
+const char* kUsage = "usage: mvrl_pong_model CONFIG.json [--set KEY.PATH=VALUE]... [--out RUN_DIR [--overwrite]] [--resume RUN_DIR] [--check]";
 
 int body(int argc, char** argv) { return mvrl::run_pong_model(mvrl::parse_experiment_args(argc, argv, kUsage)); }
 

@@ -45,8 +45,7 @@ struct Experiment {
 Experiment read_experiment(const json& config) {
   ConfigReader c(config);
   Experiment e;
-  e.name = c.string("name");
-  if (e.name.empty() || e.name.find('/') != std::string::npos) c.fail("name", "expected a non-empty name without '/'");
+  e.name = read_run_name(c);
   e.seeds = c.integers("seeds", {0, 1, 2, 3, 4}, Range::at_least(0));
   if (e.seeds.empty()) c.fail("seeds", "expected at least one seed");
   e.threads = static_cast<int>(c.integer("threads", 1, Range::closed(1, 256)));
@@ -54,7 +53,7 @@ Experiment read_experiment(const json& config) {
   e.env = read_env_config(env);
   e.methods = c.strings("methods", {"pilco", "pilco-aug", "mlp-mb"}, trainer_methods());
   if (e.methods.empty()) c.fail("methods", "expected at least one method");
-  e.max_interactions = c.integer("max_interactions", 4000, Range::at_least(1));
+  e.max_interactions = c.integer("max_interactions", 4000, Range::closed(1, 1e12));
   e.threshold = c.number("solved_return", make_env(e.env.name, e.env.options)->spec().reward_threshold);
   auto ev = c.object_or_empty("eval");
   e.eval_every = ev.integer("every", 40, Range::at_least(1));
@@ -67,6 +66,8 @@ Experiment read_experiment(const json& config) {
     c.object_or_empty(m);  // validated when the trainer is built
     e.sections[m] = config.contains(m) ? config[m] : json::object();
   }
+  for (const auto& m : trainer_methods())  // sections of methods left out of "methods"
+    if (config.contains(m) && !e.sections.count(m)) c.ignore(m);
   c.finish();
   e.resolved = c.resolved();
   return e;
@@ -166,13 +167,19 @@ int run_model_based(const ExperimentArgs& args) {
   const json config = load_experiment_config(args);
   Experiment x = read_experiment(config);
   init_runtime(x.threads, "cpu");
-  install_stop_handler();
   const std::string root = args.out.empty() ? "runs/" + x.name : args.out;
   for (const auto& m : x.methods) {  // a bad method section fails before any run starts
     ConfigReader section(x.sections.at(m), m);
     make_trainer(m, section, TrainerContext{x.env, 0, x.max_interactions});
     x.resolved[m] = section.resolved();
   }
+  if (args.check) {
+    std::printf("%s: ok (%zu method(s) x %zu seed(s), at most %lld interactions each)\n", x.name.c_str(),
+                x.methods.size(), x.seeds.size(), static_cast<long long>(x.max_interactions));
+    return 0;
+  }
+  const auto lock = open_run_dir(root, /*resume=*/false, args.overwrite);
+  install_stop_handler();
   RunDir top(root);
   write_json_atomic(top.config_file(), x.resolved);
 

@@ -14,6 +14,7 @@
 #include "algorithms/multi_view_model/learner.h"
 #include "algorithms/multi_view_model/world_models.h"
 #include "models/conv_vae.h"
+#include "models/mdn_rnn.h"
 #include "core/device.h"
 #include "core/plot.h"
 #include "core/progress.h"
@@ -56,6 +57,7 @@ struct Config {
   MultiViewLearnerOptions learner;
   EvalConfig eval;
   int64_t checkpoint_every = 0;
+  double checkpoint_minutes = 10;  // also whenever this much time has passed since the last (0: off)
   double logvar_threshold = -1.0;
   WorldModelsOptions world_models;
   bool world_models_enabled = false;
@@ -78,8 +80,7 @@ DataConfig read_data(ConfigReader c) {
 Config read_config(const json& config) {
   ConfigReader c(config);
   Config x;
-  x.name = c.string("name");
-  if (x.name.empty() || x.name.find('/') != std::string::npos) c.fail("name", "expected a non-empty name without '/'");
+  x.name = read_run_name(c);
   x.seed = static_cast<uint64_t>(c.integer("seed", 0, Range::at_least(0)));
   x.threads = static_cast<int>(c.integer("threads", 1, Range::closed(1, 256)));
   x.device = c.string("device", std::string("cpu"));
@@ -108,6 +109,7 @@ Config read_config(const json& config) {
   if (x.eval.pictures > x.eval.batch) c.fail("eval.pictures", "expected at most eval.batch pictures");
   if (x.eval.rollout > x.eval.length) c.fail("eval.rollout", "expected at most eval.length steps");
   x.checkpoint_every = c.integer("checkpoint_every", 0, Range::at_least(0));
+  x.checkpoint_minutes = c.number("checkpoint_minutes", 10.0, Range::at_least(0));
   x.logvar_threshold = c.number("logvar_threshold", -1.0);
   auto wm = c.object_or_empty("world_models");
   x.world_models_enabled = wm.boolean("enabled", false);
@@ -313,20 +315,29 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   const uint64_t stream = static_cast<uint64_t>(
       std::find(pong::paper_view_names().begin(), pong::paper_view_names().end(), partner) -
       pong::paper_view_names().begin());
-  torch::manual_seed(derive_seed(x.seed, stream));
   Rng data_rng(derive_seed(x.seed, 100 + stream));
   Rng val_rng(derive_seed(x.seed, 200));  // the same held-out sequences for every pair
   const MultiViewBatch val = to_batch(val_loader.sample(static_cast<int>(x.eval.batch), static_cast<int>(x.eval.length), val_rng));
 
-  MultiViewModel model = make_model(x, 2, train->num_actions(), loader);
-  MultiViewLearner learner(model, x.learner, views);
-  const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
-  if (!latest.empty()) {
-    CheckpointReader ck(latest, "pong_model");
-    learner.load(ck);
-    data_rng.set_state(ck.string("data_rng"));
-    ck.restore_torch_rng();
-    truncate_scalars(run.scalars_file(), learner.iterations());
+  std::unique_ptr<MultiViewLearner> learner_ptr;
+  auto build = [&] {
+    torch::manual_seed(derive_seed(x.seed, stream));
+    learner_ptr = std::make_unique<MultiViewLearner>(make_model(x, 2, train->num_actions(), loader), x.learner, views);
+  };
+  build();
+  std::unique_ptr<CheckpointReader> loaded;
+  const std::string latest = !resume ? "" : resume_from_newest(run.checkpoints_dir(), [&](const std::string& file, int attempt) {
+    if (attempt > 0) build();
+    auto ck = std::make_unique<CheckpointReader>(file, "pong_model");
+    learner_ptr->load(*ck);
+    data_rng.set_state(ck->string("data_rng"));
+    ck->restore_torch_rng();
+    loaded = std::move(ck);
+  });
+  MultiViewLearner& learner = *learner_ptr;
+  if (loaded) {
+    restore_scalars_position(*loaded, run.scalars_file(), learner.iterations());
+    loaded.reset();
     std::fprintf(stderr, "resuming %s from %s (iteration %lld)\n", dir.c_str(), latest.c_str(),
                  static_cast<long long>(learner.iterations()));
   } else {
@@ -342,6 +353,7 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
     learner.save(ck);
     ck.add_string("data_rng", data_rng.state());
     ck.add_torch_rng();
+    add_scalars_position(ck, log);
     ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(learner.iterations()) + ".pt");
     keep_last_checkpoints(run.checkpoints_dir(), 2);
   };
@@ -371,7 +383,7 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   const auto t0 = std::chrono::steady_clock::now();
   Progress progress(x.name + " " + pair, x.iterations, "iterations");
   if (learner.iterations() == 0) evaluate();
-  int64_t last_ckpt = learner.iterations();
+  CheckpointSchedule schedule(x.checkpoint_every, x.checkpoint_minutes, learner.iterations());
   bool stopped = false;
   while (learner.iterations() < x.iterations) {
     if (stop_requested()) {
@@ -388,9 +400,9 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
     std::snprintf(extra, sizeof extra, "L_r %.1f L_p %.2f L_t %.1f", stats.at("L_r/" + views[1]),
                   stats.at("L_p/" + views[1]), last_val.value("L_t/" + pair, 0.0));
     progress.update(it, extra);
-    if (x.checkpoint_every > 0 && it - last_ckpt >= x.checkpoint_every) {
+    if (it < x.iterations && schedule.due(it)) {
       checkpoint();
-      last_ckpt = it;
+      schedule.written(it);
     }
   }
   checkpoint();
@@ -502,14 +514,49 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   return 0;
 }
 
+// The number of actions of a dataset, from the file or, before it is
+// collected, from its collector's env (for --check, which collects nothing).
+int dataset_actions(const DataConfig& d) {
+  if (fs::exists(d.file)) {
+    const pong::DatasetReader r(d.file);
+    if (r.num_episodes() == 0) throw std::invalid_argument(d.file + ": no complete episode in the dataset");
+    return r.num_actions();
+  }
+  if (d.collect.is_null()) throw std::invalid_argument(d.file + ": no such dataset, and no \"collect\" section to make it");
+  ConfigReader c(d.collect, "collect");
+  return static_cast<int>(make_multi_view_env(pong::read_collect_config(c).env)->action_space().n);
+}
+
+// --check: every pair's model and learner (and the baseline's models) built
+// from the config, nothing collected, trained or written.
+void check_config(const Config& x) {
+  const int actions = dataset_actions(x.train);
+  dataset_actions(x.validation);
+  for (const auto& partner : x.partners) {
+    MultiViewModel m(MultiViewModelOptions({ViewSpec::image_view(1), ViewSpec::image_view(1)}, actions, true)
+                         .latent_dim(x.latent_dim)
+                         .memory_hidden(x.memory_hidden));
+    MultiViewLearner learner(m, x.learner, {"original", partner});
+  }
+  if (x.world_models_enabled)
+    MdnRnn(MdnRnnOptions(x.latent_dim, actions).hidden(x.world_models.rnn_hidden).mixtures(x.world_models.mixtures));
+}
+
 }  // namespace
 
 int run_pong_model(const ExperimentArgs& args) {
   json config = load_experiment_config(args);
   Config x = read_config(config);
   init_runtime(x.threads, x.device);
-  install_stop_handler();
+  if (args.check) {
+    check_config(x);
+    std::printf("%s: ok (%zu pair(s), %lld iterations each)\n", x.name.c_str(), x.partners.size(),
+                static_cast<long long>(x.iterations));
+    return 0;
+  }
   const std::string root = !args.resume.empty() ? args.resume : (!args.out.empty() ? args.out : "runs/" + x.name);
+  const auto lock = open_run_dir(root, !args.resume.empty(), args.overwrite);
+  install_stop_handler();
   RunDir top(root);
   write_json_atomic(top.config_file(), x.resolved);
   auto train = open_dataset(x.train);

@@ -36,6 +36,7 @@ WorldModelsOptions read_world_models_options(ConfigReader& c) {
   o.mixtures = c.integer("mixtures", o.mixtures, Range::closed(1, 64));
   o.rnn_lr = c.number("rnn_lr", o.rnn_lr, Range::positive());
   o.checkpoint_every = c.integer("checkpoint_every", o.checkpoint_every, Range::at_least(0));
+  o.checkpoint_minutes = c.number("checkpoint_minutes", o.checkpoint_minutes, Range::at_least(0));
   return o;
 }
 
@@ -66,18 +67,24 @@ WorldModelsResult run_world_models(const WorldModelsOptions& o, std::shared_ptr<
   loss_options.free_bits_per_dim = o.free_bits_per_dim;
 
   int64_t vae_done = 0, rnn_done = 0;
-  const std::string latest = resume ? latest_checkpoint(run.checkpoints_dir()) : "";
-  if (!latest.empty()) {
-    CheckpointReader ck(latest, "world_models");
-    ck.load_module("vae", *vae);
-    ck.load_module("rnn", *rnn);
-    ck.load_optimizer("vae_adam", vae_adam);
-    ck.load_optimizer("rnn_rmsprop", rnn_opt);
-    vae_done = ck.counter("vae_updates");
-    rnn_done = ck.counter("rnn_updates");
-    rng.set_state(ck.string("data_rng"));
-    ck.restore_torch_rng();
-    truncate_scalars(run.scalars_file(), vae_done + rnn_done);
+  // Every piece of state a load sets is set by each attempt, so a failed
+  // newest checkpoint leaves nothing behind for the older one.
+  std::unique_ptr<CheckpointReader> loaded;
+  const std::string latest = !resume ? "" : resume_from_newest(run.checkpoints_dir(), [&](const std::string& file, int) {
+    auto ck = std::make_unique<CheckpointReader>(file, "world_models");
+    ck->load_module("vae", *vae);
+    ck->load_module("rnn", *rnn);
+    ck->load_optimizer("vae_adam", vae_adam);
+    ck->load_optimizer("rnn_rmsprop", rnn_opt);
+    vae_done = ck->counter("vae_updates");
+    rnn_done = ck->counter("rnn_updates");
+    rng.set_state(ck->string("data_rng"));
+    ck->restore_torch_rng();
+    loaded = std::move(ck);
+  });
+  if (loaded) {
+    restore_scalars_position(*loaded, run.scalars_file(), vae_done + rnn_done);
+    loaded.reset();
   }
   ScalarWriter log(run.scalars_file(), /*append=*/!latest.empty());
   auto checkpoint = [&] {
@@ -90,18 +97,19 @@ WorldModelsResult run_world_models(const WorldModelsOptions& o, std::shared_ptr<
     ck.add_counter("rnn_updates", rnn_done);
     ck.add_string("data_rng", rng.state());
     ck.add_torch_rng();
+    add_scalars_position(ck, log);
     ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(vae_done + rnn_done) + ".pt");
     keep_last_checkpoints(run.checkpoints_dir(), 2);
   };
   const auto t0 = std::chrono::steady_clock::now();
   const int64_t total = o.vae_updates + o.rnn_updates;
   Progress progress("world models baseline", total, "updates");
-  int64_t last_ckpt = vae_done + rnn_done;
+  CheckpointSchedule schedule(o.checkpoint_every, o.checkpoint_minutes, vae_done + rnn_done);
   WorldModelsResult out;
   auto maybe_checkpoint = [&] {
-    if (o.checkpoint_every > 0 && vae_done + rnn_done - last_ckpt >= o.checkpoint_every) {
+    if (vae_done + rnn_done < total && schedule.due(vae_done + rnn_done)) {
       checkpoint();
-      last_ckpt = vae_done + rnn_done;
+      schedule.written(vae_done + rnn_done);
     }
   };
   while (vae_done < o.vae_updates) {

@@ -26,6 +26,7 @@ struct WorldModelsOptions {
   int64_t rnn_hidden = 256, mixtures = 5;
   double rnn_lr = 1e-3;
   int64_t checkpoint_every = 0;  // updates (VAE and RNN counted together)
+  double checkpoint_minutes = 10;  // also whenever this much time has passed since the last (0: off)
 };
 
 // Every key optional; the caller finishes the reader.

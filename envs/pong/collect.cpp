@@ -12,9 +12,7 @@ namespace mvrl::pong {
 
 CollectConfig read_collect_config(ConfigReader& c) {
   CollectConfig x;
-  x.name = c.string("name");
-  if (x.name.empty() || x.name.find('/') != std::string::npos)
-    c.fail("name", "expected a non-empty name without '/'");
+  x.name = read_run_name(c);
   x.seed = static_cast<uint64_t>(c.integer("seed", 0, Range::at_least(0)));
   x.episodes = c.integer("episodes", Range::closed(1, 1e9));
   x.policy = c.string("policy", std::string("random"), {"random"});
