@@ -1,22 +1,33 @@
 // The hand-written PPO gradient against autograd on the same loss.
+#include <functional>
+
 #include "algorithms/flat_adam.h"
+#include "algorithms/ppo/ppo_agent.h"
 #include "algorithms/ppo/ppo_fused.h"
 #include "algorithms/rl_math.h"
+#include "algorithms/trainer_support.h"
 #include "test_helpers.h"
 
 using namespace mvrl;
 
+namespace mvrl {
+// One PpoAgent::update() on a rollout collected once, for both update paths.
+struct PpoAgentTestAccess {
+  static PpoAgent::Rollout collect(PpoAgent& a, ScalarWriter& log) { return a.collect(log, 0); }
+  static PpoStats update(PpoAgent& a, const PpoAgent::Rollout& r) { return a.update(r); }
+  static ActorCritic& model(PpoAgent& a) { return a.model_; }
+};
+}  // namespace mvrl
+
 namespace {
 
-// PpoAgent::minibatch_loss's maths with autograd.
+// The production loss (ppo_agent.h), differentiated by autograd.
 torch::Tensor autograd_loss(ActorCritic& model, const PpoConfig& c, const torch::Tensor& obs,
                             const torch::Tensor& actions, const torch::Tensor& old_logp, const torch::Tensor& old_v,
-                            torch::Tensor adv, const torch::Tensor& ret) {
+                            const torch::Tensor& adv, const torch::Tensor& ret) {
   auto [dist, values] = model->forward(obs);
-  if (c.normalize_advantages) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
-  const torch::Tensor log_ratio = dist.log_prob(actions) - old_logp;
-  return ppo_policy_loss(log_ratio, adv, c.clip) - c.entropy_coef * dist.entropy().mean() +
-         c.value_coef * ppo_value_loss(values, old_v, ret, c.clip_value_loss ? c.clip : 0.0);
+  std::map<std::string, double> acc;
+  return ppo_minibatch_loss(dist, values, {actions, old_logp, old_v, adv, ret}, c, acc);
 }
 
 void check_against_autograd(bool discrete, const std::string& activation, bool clip_value_loss) {
@@ -73,6 +84,18 @@ TEST_CASE("ppo fused: loss and gradients equal autograd's (categorical, Gaussian
 
 TEST_CASE("ppo fused: only plain MLP actor-critics on the CPU take the fast path", "[ppo]") {
   PpoConfig c;
+  // Configurations the fused path does not implement are refused whatever the model.
+  const ActorCritic plain(ActorCriticOptions(4, 2, true));
+  for (auto change : std::vector<std::function<void(PpoConfig&)>>{
+           [](PpoConfig& p) { p.recurrent = true; }, [](PpoConfig& p) { p.shared_trunk = true; },
+           [](PpoConfig& p) { p.state_dependent_std = true; }, [](PpoConfig& p) { p.activation = "elu"; },
+           [](PpoConfig& p) { p.hidden = {}; }}) {
+    PpoConfig bad;
+    change(bad);
+    REQUIRE_FALSE(fused_ppo_unsupported(bad).empty());
+    REQUIRE_FALSE(FusedPpo::supports(*plain, bad));
+  }
+  REQUIRE(fused_ppo_unsupported(c, "cuda") == "devices other than the CPU");
   REQUIRE(FusedPpo::supports(*ActorCritic(ActorCriticOptions(4, 2, true)), c));
   REQUIRE_FALSE(FusedPpo::supports(*ActorCritic(ActorCriticOptions(4, 2, true).recurrent(true)), c));
   REQUIRE_FALSE(FusedPpo::supports(*ActorCritic(ActorCriticOptions(4, 2, true).shared_trunk(true)), c));
@@ -111,5 +134,58 @@ TEST_CASE("ppo fused: rollout inference matches the module's forward, and sample
       const torch::Tensor freq = torch::bincount(many.action, {}, A).to(torch::kFloat32) / 4000.0;
       REQUIRE(torch::allclose(freq, dist.categorical->logits[0].exp(), 0.0, 0.03));
     }
+  }
+}
+
+namespace {
+
+std::unique_ptr<PpoAgent> cartpole_agent(const EnvConfig& env, PpoConfig c, bool fused) {
+  c.fused_update = fused;
+  torch::manual_seed(21);  // the same initial parameters for both
+  auto vec = make_training_vec_env(env, ViewSchedule::fixed(0), c.num_envs);
+  auto adapter = ObservationAdapter::single(vec->view_spaces(), 0);
+  return std::make_unique<PpoAgent>(c, adapter, std::move(vec), 100000, "train/", 5);
+}
+
+}  // namespace
+
+TEST_CASE("ppo fused: one update from the same state gives the same parameters on both paths", "[ppo]") {
+  json j = {{"name", "cartpole"}, {"views", {{{"name", "original"}, {"type", "identity"}}}}};
+  ConfigReader r(j, "env");
+  const EnvConfig env = read_env_config(r);
+  for (const bool clip_value_loss : {false, true}) {
+    CAPTURE(clip_value_loss);
+    PpoConfig c;
+    c.num_envs = 2;
+    c.horizon = 64;
+    c.epochs = 2;
+    c.minibatch_size = 32;
+    c.entropy_coef = 0.01;
+    c.clip_value_loss = clip_value_loss;
+    auto fused = cartpole_agent(env, c, true), autograd = cartpole_agent(env, c, false);
+    REQUIRE(std::string(fused->update_path()) == "fused");
+    REQUIRE(std::string(autograd->update_path()) == "autograd");
+    const std::string dir = mvrl_test::temp_dir("ppo_paths");
+    ScalarWriter log(dir + "/scalars.csv");
+    const auto rollout = PpoAgentTestAccess::collect(*fused, log);
+    std::vector<torch::Tensor> start;
+    for (const auto& p : PpoAgentTestAccess::model(*fused)->parameters()) start.push_back(p.detach().clone());
+    const auto initial = PpoAgentTestAccess::model(*autograd)->parameters();
+    for (size_t i = 0; i < start.size(); ++i) REQUIRE(torch::equal(start[i], initial[i]));
+    torch::manual_seed(8);  // the same minibatches
+    const PpoStats a = PpoAgentTestAccess::update(*fused, rollout);
+    torch::manual_seed(8);
+    const PpoStats b = PpoAgentTestAccess::update(*autograd, rollout);
+    const auto pa = PpoAgentTestAccess::model(*fused)->parameters(), pb = PpoAgentTestAccess::model(*autograd)->parameters();
+    double moved = 0, differ = 0;
+    for (size_t i = 0; i < pa.size(); ++i) {
+      moved = std::max(moved, (pa[i] - start[i]).abs().max().item<double>());
+      differ = std::max(differ, (pa[i] - pb[i]).abs().max().item<double>());
+    }
+    INFO("largest parameter change " << moved << ", largest difference between the paths " << differ);
+    REQUIRE(moved > 1e-3);
+    REQUIRE(differ < 1e-5);
+    for (const char* k : {"policy_loss", "value_loss", "entropy", "approx_kl"})
+      REQUIRE(a.values.at(k) == Approx(b.values.at(k)).epsilon(1e-4).margin(1e-6));
   }
 }

@@ -9,12 +9,6 @@
 
 namespace mvrl {
 
-struct PpoAgent::Rollout {
-  torch::Tensor obs, actions, log_probs, values, rewards, terminated, ended, next_values, starts;
-  std::vector<torch::Tensor> states;  // recurrent: actor_h, actor_c, critic_h, critic_c, each [T, N, H]
-  torch::Tensor advantages, returns;
-};
-
 PpoAgent::PpoAgent(const PpoConfig& c, ObservationAdapter adapter, std::unique_ptr<VecEnv> env,
                    int64_t total_interactions, std::string tag, uint64_t seed)
     : config_(c), adapter_(std::move(adapter)), env_(std::move(env)), tag_(std::move(tag)), policy_(*this) {
@@ -31,6 +25,9 @@ PpoAgent::PpoAgent(const PpoConfig& c, ObservationAdapter adapter, std::unique_p
   model_->to(runtime_device());
   normalizer_->to(runtime_device());
   optimizer_ = std::make_unique<FlatAdam>(model_->parameters(), FlatAdamOptions{c.lr, 0.9, 0.999, c.adam_eps});
+  // From configs, read_ppo_config has already resolved fused_update to
+  // false where the fused path does not apply; a config built in code may
+  // still ask for it on a model it does not support.
   if (c.fused_update && FusedPpo::supports(*model_, c)) fused_ = std::make_unique<FusedPpo>(*model_, c);
   total_updates_ = std::max<int64_t>(1, total_interactions / interactions_per_iteration());
   obs_ = env_->reset(seed);
@@ -165,22 +162,16 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
   return r;
 }
 
-torch::Tensor PpoAgent::minibatch_loss(const ActionDist& dist, const torch::Tensor& new_values, const Rollout& r,
-                                       const torch::Tensor& rows, std::map<std::string, double>& acc) {
-  // `rows` index the rollout flattened to [T*N] (time-major).
-  auto flat = [&](const torch::Tensor& x) { return x.reshape({-1}).index_select(0, rows); };
-  const torch::Tensor actions =
-      r.actions.dim() == 2 ? flat(r.actions) : r.actions.reshape({-1, r.actions.size(2)}).index_select(0, rows);
-  const torch::Tensor old_logp = flat(r.log_probs), old_values = flat(r.values), returns = flat(r.returns);
-  torch::Tensor adv = flat(r.advantages);
-  if (config_.normalize_advantages && adv.numel() > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
-
-  const torch::Tensor logp = dist.log_prob(actions);
-  const torch::Tensor log_ratio = logp - old_logp;
+torch::Tensor ppo_minibatch_loss(const ActionDist& dist, const torch::Tensor& new_values, const PpoMinibatch& mb,
+                                 const PpoConfig& config, std::map<std::string, double>& acc) {
+  torch::Tensor adv = mb.advantages;
+  if (config.normalize_advantages && adv.numel() > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+  const torch::Tensor logp = dist.log_prob(mb.actions);
+  const torch::Tensor log_ratio = logp - mb.old_log_probs;
   const torch::Tensor ratio = log_ratio.exp();
-  const torch::Tensor pg_loss = ppo_policy_loss(log_ratio, adv, config_.clip);
+  const torch::Tensor pg_loss = ppo_policy_loss(log_ratio, adv, config.clip);
   const torch::Tensor v_loss =
-      ppo_value_loss(new_values, old_values, returns, config_.clip_value_loss ? config_.clip : 0.0);
+      ppo_value_loss(new_values, mb.old_values, mb.returns, config.clip_value_loss ? config.clip : 0.0);
   const torch::Tensor entropy = dist.entropy().mean();
   {
     torch::NoGradGuard g;
@@ -188,9 +179,19 @@ torch::Tensor PpoAgent::minibatch_loss(const ActionDist& dist, const torch::Tens
     acc["value_loss"] += v_loss.item<double>();
     acc["entropy"] += entropy.item<double>();
     acc["approx_kl"] += ((ratio - 1) - log_ratio).mean().item<double>();
-    acc["clip_fraction"] += ((ratio - 1).abs() > config_.clip).to(torch::kFloat32).mean().item<double>();
+    acc["clip_fraction"] += ((ratio - 1).abs() > config.clip).to(torch::kFloat32).mean().item<double>();
   }
-  return pg_loss - config_.entropy_coef * entropy + config_.value_coef * v_loss;
+  return pg_loss - config.entropy_coef * entropy + config.value_coef * v_loss;
+}
+
+torch::Tensor PpoAgent::minibatch_loss(const ActionDist& dist, const torch::Tensor& new_values, const Rollout& r,
+                                       const torch::Tensor& rows, std::map<std::string, double>& acc) {
+  // `rows` index the rollout flattened to [T*N] (time-major).
+  auto flat = [&](const torch::Tensor& x) { return x.reshape({-1}).index_select(0, rows); };
+  const torch::Tensor actions =
+      r.actions.dim() == 2 ? flat(r.actions) : r.actions.reshape({-1, r.actions.size(2)}).index_select(0, rows);
+  return ppo_minibatch_loss(dist, new_values, {actions, flat(r.log_probs), flat(r.values), flat(r.advantages), flat(r.returns)},
+                            config_, acc);
 }
 
 PpoStats PpoAgent::update(const Rollout& r) {

@@ -41,6 +41,22 @@ struct PpoStats {
   std::map<std::string, double> values;  // policy_loss, value_loss, entropy, approx_kl, ...
 };
 
+// One minibatch of a rollout, row-aligned: actions, and the rollout's
+// log-probs, values, (raw) advantages and returns.
+struct PpoMinibatch {
+  torch::Tensor actions, old_log_probs, old_values, advantages, returns;
+};
+
+// PPO's minibatch loss, the one definition both update paths follow: the
+// clipped surrogate on per-minibatch normalised advantages, the (optionally
+// clipped) value loss and the entropy bonus, for the new distribution and
+// values of the minibatch's rows. Adds policy_loss, value_loss, entropy,
+// approx_kl and clip_fraction to `acc`. The autograd path differentiates it;
+// FusedPpo::loss_and_grad (ppo_fused.h) computes it and its gradient by hand,
+// and tests/test_ppo_fused.cpp checks one against the other.
+torch::Tensor ppo_minibatch_loss(const ActionDist& dist, const torch::Tensor& values, const PpoMinibatch& mb,
+                                 const PpoConfig& config, std::map<std::string, double>& acc);
+
 class PpoAgent {
  public:
   // `tag` prefixes this agent's scalars ("train/" or "train/<view>/").
@@ -57,6 +73,8 @@ class PpoAgent {
   void set_step_observer(StepObserver f) { observer_ = std::move(f); }
 
   Policy& policy() { return policy_; }
+  // "fused" or "autograd": how update() computes its gradients.
+  const char* update_path() const { return fused_ ? "fused" : "autograd"; }
   int64_t interactions_per_iteration() const { return config_.horizon * env_->num_envs(); }
   int64_t updates() const { return updates_; }
 
@@ -68,7 +86,12 @@ class PpoAgent {
 
  private:
   friend class PpoPolicy;
-  struct Rollout;
+  friend struct PpoAgentTestAccess;  // tests/test_ppo_fused.cpp: one update() on a given rollout
+  struct Rollout {
+    torch::Tensor obs, actions, log_probs, values, rewards, terminated, ended, next_values, starts;
+    std::vector<torch::Tensor> states;  // recurrent: actor_h, actor_c, critic_h, critic_c, each [T, N, H]
+    torch::Tensor advantages, returns;
+  };
 
   torch::Tensor observe(const VecObs& obs, bool update_normalizer);
   Rollout collect(ScalarWriter& log, int64_t step_base);

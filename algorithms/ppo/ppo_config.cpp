@@ -1,5 +1,7 @@
 #include "algorithms/ppo/ppo_config.h"
 
+#include "core/runtime.h"
+
 namespace mvrl {
 
 PpoConfig read_ppo_config(ConfigReader& c) {
@@ -34,7 +36,32 @@ PpoConfig read_ppo_config(ConfigReader& c) {
   if (p.recurrent && p.horizon % p.bptt != 0)
     c.fail("bptt", "must divide horizon (" + std::to_string(p.horizon) + ") for the recurrent policy, got " +
                        std::to_string(p.bptt));
+  if (p.fused_update) {
+    p.fused_unsupported = fused_ppo_unsupported(p, runtime().device);
+    if (!p.fused_unsupported.empty()) {
+      p.fused_update = false;
+      c.set_resolved("fused_update", false);
+    }
+  }
   return p;
+}
+
+std::string fused_ppo_unsupported(const PpoConfig& c, const std::string& device) {
+  if (c.recurrent) return "recurrent policies";
+  if (c.shared_trunk) return "a shared trunk";
+  if (c.state_dependent_std) return "a state-dependent std";
+  if (c.activation != "tanh" && c.activation != "relu") return "the activation \"" + c.activation + "\"";
+  if (c.hidden.empty()) return "networks without a hidden layer";
+  if (device != "cpu") return "devices other than the CPU";
+  return "";
+}
+
+std::string describe_update_path(const PpoConfig& p) {
+  if (p.fused_update) return "PPO updates: fused (hand-written gradients, ppo_fused.h)";
+  if (!p.fused_unsupported.empty())
+    return "PPO updates: autograd (fused_update asked for, but the fused path does not implement " +
+           p.fused_unsupported + ")";
+  return "PPO updates: autograd (fused_update false)";
 }
 
 }  // namespace mvrl

@@ -42,10 +42,23 @@ struct PpoConfig {
   int64_t bptt = 32;  // sequence length for truncated backpropagation through time
   // Hand-written loss gradient for MLP actor-critics on the CPU
   // (ppo_fused.h; the same maths, no autograd graph); false: autograd always.
+  // read_ppo_config resolves a request the fused path cannot meet to false
+  // and says why in fused_unsupported, so the run's config.json names the
+  // path it used.
   bool fused_update = true;
+  std::string fused_unsupported;  // not a config key
 };
 
-// Reads the PPO keys of a method section (the caller reads its own keys and finishes it).
+// Why the fused path (ppo_fused.h) cannot run `config` on `device` ("" when
+// it can): recurrent, shared trunk, state-dependent std, an activation other
+// than tanh and relu, no hidden layer, or a device other than the CPU.
+std::string fused_ppo_unsupported(const PpoConfig& config, const std::string& device = "cpu");
+
+// "fused (hand-written gradients)" or "autograd (...why...)", for the run's log.
+std::string describe_update_path(const PpoConfig& config);
+
+// Reads the PPO keys of a method section (the caller reads its own keys and
+// finishes it). Needs init_runtime() first: the fused path is CPU-only.
 PpoConfig read_ppo_config(ConfigReader& c);
 
 }  // namespace mvrl

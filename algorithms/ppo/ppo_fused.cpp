@@ -138,13 +138,14 @@ FusedPpo::Act FusedPpo::act(const torch::Tensor& obs_in, bool deterministic) {
 }
 
 bool FusedPpo::supports(const ActorCriticImpl& model, const PpoConfig& config) {
+  if (!fused_ppo_unsupported(config).empty()) return false;
+  // The model itself, which need not have been built from `config`.
   const auto& o = model.options;
   if (o.recurrent() || o.shared_trunk() || o.state_dependent_std()) return false;
   if (o.activation() != "tanh" && o.activation() != "relu") return false;
   if (model.actor_trunk->options.out() != 0 || model.critic_trunk->options.out() != 0) return false;
   const auto p = model.actor_trunk->layers->parameters();
   if (p.empty() || !p[0].device().is_cpu() || p[0].scalar_type() != torch::kFloat32) return false;
-  (void)config;
   return true;
 }
 

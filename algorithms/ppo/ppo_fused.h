@@ -32,6 +32,8 @@ namespace mvrl {
 
 class FusedPpo {
  public:
+  // Whether the fused path implements `config` (fused_ppo_unsupported,
+  // ppo_config.h) and the built `model` (its options, device and dtype).
   static bool supports(const ActorCriticImpl& model, const PpoConfig& config);
 
   FusedPpo(ActorCriticImpl& model, const PpoConfig& config);

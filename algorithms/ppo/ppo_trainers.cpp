@@ -22,7 +22,7 @@ json ppo_timing_one(const PpoAgent& a) {
 
 class PerViewPpoTrainer : public Trainer {
  public:
-  PerViewPpoTrainer(const PpoConfig& cfg, const TrainerContext& ctx) {
+  PerViewPpoTrainer(const PpoConfig& cfg, const TrainerContext& ctx) : about_(describe_update_path(cfg)) {
     const int nv = static_cast<int>(ctx.env.view_names.size());
     const int64_t per_agent = std::max<int64_t>(1, ctx.total_interactions / nv);
     for (int v = 0; v < nv; ++v) {
@@ -45,6 +45,7 @@ class PerViewPpoTrainer : public Trainer {
 
   Policy& policy_for_view(int view) override { return agents_.at(static_cast<size_t>(view))->policy(); }
   json timing() const override { return agents_timing(agents_); }
+  std::string description() const override { return about_; }
 
   void save(CheckpointWriter& ckpt) override {
     ckpt.add_counter("interactions", interactions_);
@@ -59,12 +60,13 @@ class PerViewPpoTrainer : public Trainer {
  private:
   std::vector<std::unique_ptr<PpoAgent>> agents_;
   int64_t interactions_ = 0;
+  std::string about_;
 };
 
 class MultiViewPpoTrainer : public Trainer {
  public:
   MultiViewPpoTrainer(const PpoConfig& cfg, const TrainerContext& ctx, bool indicator)
-      : all_views_(ctx.env.schedule.kind == ViewSchedule::Kind::All) {
+      : all_views_(ctx.env.schedule.kind == ViewSchedule::Kind::All), about_(describe_update_path(cfg)) {
     auto vec = make_training_vec_env(ctx.env, ctx.env.schedule, cfg.num_envs);
     auto adapter = ObservationAdapter::concat(vec->view_spaces(), indicator);
     agent_ = std::make_unique<PpoAgent>(cfg, adapter, std::move(vec), ctx.total_interactions, "train/",
@@ -77,6 +79,7 @@ class MultiViewPpoTrainer : public Trainer {
   }
   Policy& policy_for_view(int) override { return agent_->policy(); }
   json timing() const override { return ppo_timing_one(*agent_); }
+  std::string description() const override { return about_; }
   ViewSchedule eval_schedule(int view) const override {
     return all_views_ ? ViewSchedule::all() : ViewSchedule::fixed(view);
   }
@@ -92,6 +95,7 @@ class MultiViewPpoTrainer : public Trainer {
  private:
   std::unique_ptr<PpoAgent> agent_;
   bool all_views_;
+  std::string about_;
   int64_t interactions_ = 0;
 };
 
