@@ -205,14 +205,16 @@ TEST_CASE("multi-view learner: a resumed run continues exactly", "[multi_view_mo
   restarted.iteration(data.source());
   restarted.iteration(data.source());
   CHECK(second.memory_lr() == first.memory_lr());
-  // Not bit-identical here (largest difference 1.4e-4 after two iterations,
-  // cause not pinned down: the loaded tensors are new allocations, which can
-  // change reduction rounding, and Adam turns rounding-level differences of
-  // near-zero gradients into lr-sized steps). Still far closer than a restart
-  // that keeps only the model.
+  // Bit-identical: every parameter equal. Measured cause of the 1.4e-4 this
+  // test once allowed: with zero-filled gradients (gradient_step zeroing
+  // instead of resetting them) Adam moved parameters the loss did not reach
+  // on their old momentum in the first run, but not after a resume (no
+  // gradient defined yet); restoring the zeroing brings the 1.4e-4 back. The
+  // restart without optimiser state shows the comparison can fail.
   const double resumed = max_difference(second), fresh = max_difference(restarted);
   INFO("largest parameter difference: resumed " << resumed << ", restarted without optimiser state " << fresh);
-  CHECK(resumed < 0.1 * fresh);
+  CHECK(resumed == 0.0);
+  CHECK(fresh > 1e-4);
 }
 
 TEST_CASE("multi-view learner: the authors' schedule learns cross-view reconstruction on synthetic views",
