@@ -16,6 +16,7 @@ add_executable(mvrl_tests
   test_experiment.cpp
   test_gp.cpp
   test_gradient_step.cpp
+  test_hostile_inputs.cpp
   test_models.cpp
   test_multi_view_model.cpp
   test_multi_view_training.cpp
@@ -38,5 +39,9 @@ add_executable(mvrl_tests
 )
 target_link_libraries(mvrl_tests PRIVATE mvrl_catch_main mvrl::algorithms mvrl::envs mvrl::core)
 mvrl_reuse_torch_pch(mvrl_tests)
-target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                              MVRL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+# test_hostile_inputs.cpp runs the executables.
+add_dependencies(mvrl_tests mvrl_policy_learning mvrl_model_based mvrl_pong_model mvrl_pong_collect mvrl_env
+                 mvrl_plot mvrl_gp_bench)
 catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 300)
