@@ -12,6 +12,14 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(MVRL_BUILD_TESTS "Build the Catch2 unit tests" ON)
 option(MVRL_USE_CCACHE "Compile through ccache when it is installed" ON)
+option(MVRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
+
+# Everything mvrl compiles is instrumented (LibTorch itself is not); any
+# undefined behaviour aborts, so a sanitized test run fails on the first.
+if(MVRL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # ccache makes rebuilds in a second checkout (a git worktree) nearly free. The
 # sloppiness settings are what lets it cache translation units that use the
