@@ -23,14 +23,16 @@ struct ExperimentArgs {
 // prints usage and exits 0.
 ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage);
 
-// The integer value of command-line flag `flag`: all of `text`, in [lo, hi];
-// else std::invalid_argument naming the flag.
-int64_t parse_int_flag(const std::string& flag, const std::string& text, int64_t lo,
-                       int64_t hi = INT64_MAX);
-
 // The config file with every --set applied (for --resume: the run's saved
 // config.json, then the overrides).
 json load_experiment_config(const ExperimentArgs& args);
+
+// A flag's value as an integer (or number) in [lo, hi]; throws
+// std::invalid_argument naming the flag and the text otherwise.
+int64_t parse_int_flag(const std::string& flag, const std::string& text, int64_t lo, int64_t hi);
+double parse_number_flag(const std::string& flag, const std::string& text, double lo, double hi);
+// "KEY=VALUE" assignments (as --set takes them) applied to an empty object.
+json parse_key_values(const std::vector<std::string>& assignments, const std::string& flag);
 
 // Runs `body`, turning any exception into one line "PROGRAM: error: ..." on
 // stderr (control characters escaped) and exit code 2 (bad input) or 1

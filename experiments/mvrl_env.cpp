@@ -52,7 +52,9 @@ struct Args {
   int num_envs = 8, threads = 1;
 };
 
-int64_t parse_int(const std::string& flag, const std::string& v, int64_t lo) { return parse_int_flag(flag, v, lo); }
+int64_t parse_int(const std::string& flag, const std::string& v, int64_t lo) {
+  return parse_int_flag(flag, v, lo, INT64_MAX);
+}
 
 Args parse(int argc, char** argv) {
   Args a;

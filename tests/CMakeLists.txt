@@ -13,6 +13,7 @@ add_executable(mvrl_tests
   test_cartpole.cpp
   test_config.cpp
   test_ddpg_her.cpp
+  test_elbo.cpp
   test_experiment.cpp
   test_gp.cpp
   test_gradient_step.cpp
@@ -44,4 +45,9 @@ target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_
 # test_hostile_inputs.cpp runs the executables.
 add_dependencies(mvrl_tests mvrl_policy_learning mvrl_model_based mvrl_pong_model mvrl_pong_collect mvrl_env
                  mvrl_plot mvrl_gp_bench)
-catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 300)
+# `-w NoTests`: an entry whose name matches no TEST_CASE (a name holding `;`
+# is split by CMake into such entries) fails instead of passing with
+# "No tests ran". scripts/check_test_count.sh checks the counts agree.
+catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+  EXTRA_ARGS -w NoTests
+  PROPERTIES TIMEOUT 300)
