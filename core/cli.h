@@ -1,7 +1,8 @@
 // Command-line handling shared by the experiment executables:
-//   EXE CONFIG.json [--set a.b=v]... [--out DIR] [--resume RUN_DIR]
+//   EXE CONFIG.json [--set a.b=v]... [--out DIR] [--overwrite] [--resume RUN_DIR] [--check]
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -14,9 +15,12 @@ struct ExperimentArgs {
   std::vector<std::string> overrides;  // "a.b=v"
   std::string out;                     // run directory (default runs/<name>)
   std::string resume;                  // run directory to continue
+  bool overwrite = false;              // a fresh run may replace the run directory's old contents
+  bool check = false;                  // read the config, build everything, exit without running
 };
 
-// Throws std::invalid_argument naming the bad flag; "--help" prints usage and exits 0.
+// Throws std::invalid_argument naming the bad flag (one line); "--help"
+// prints usage and exits 0.
 ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage);
 
 // The config file with every --set applied (for --resume: the run's saved
@@ -30,8 +34,9 @@ double parse_number_flag(const std::string& flag, const std::string& text, doubl
 // "KEY=VALUE" assignments (as --set takes them) applied to an empty object.
 json parse_key_values(const std::vector<std::string>& assignments, const std::string& flag);
 
-// Runs `body`, turning any exception into "error: ..." on stderr and exit code 2
-// (bad input) or 1 (anything else) instead of a crash.
+// Runs `body`, turning any exception into one line "PROGRAM: error: ..." on
+// stderr (control characters escaped) and exit code 2 (bad input) or 1
+// (anything else) instead of a crash.
 int run_main(const std::string& program, int (*body)(int, char**), int argc, char** argv);
 
 }  // namespace mvrl

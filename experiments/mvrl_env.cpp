@@ -58,14 +58,14 @@ int64_t parse_int(const std::string& flag, const std::string& v, int64_t lo) {
 
 Args parse(int argc, char** argv) {
   Args a;
-  if (argc < 2) throw std::invalid_argument(kUsage);
+  if (argc < 2) throw std::invalid_argument("missing command: rollout, bench or frames (see --help)");
   a.command = argv[1];
   if (a.command == "--help" || a.command == "-h") {
     std::puts(kUsage);
     std::exit(0);
   }
   if (a.command != "rollout" && a.command != "bench" && a.command != "frames")
-    throw std::invalid_argument("unknown command \"" + a.command + "\"\n" + kUsage);
+    throw std::invalid_argument("unknown command \"" + a.command + "\" (see --help)");
   for (int i = 2; i < argc; ++i) {
     const std::string f = argv[i];
     auto value = [&]() -> std::string {
@@ -84,7 +84,7 @@ Args parse(int argc, char** argv) {
     else if (f == "--ball") a.ball = value();
     else if (f == "--num-envs") a.num_envs = static_cast<int>(parse_int(f, value(), 1));
     else if (f == "--threads") a.threads = static_cast<int>(parse_int(f, value(), 1));
-    else throw std::invalid_argument("unknown option " + f + "\n" + kUsage);
+    else throw std::invalid_argument("unknown option " + f + " (see --help)");
   }
   return a;
 }
@@ -163,7 +163,8 @@ std::vector<Vec> read_actions(const std::string& file, const Space& space) {
     Vec a;
     float x;
     while (is >> x) a.push_back(x);
-    if (!is.eof()) throw std::invalid_argument(file + ":" + std::to_string(n) + ": not a list of numbers: " + line);
+    if (!is.eof())
+      throw std::invalid_argument(file + ":" + std::to_string(n) + ": not a list of numbers: " + line.substr(0, 80));
     const std::string bad = space.check(a, false);
     if (!bad.empty()) throw std::invalid_argument(file + ":" + std::to_string(n) + ": bad action: " + bad);
     out.push_back(a);

@@ -50,7 +50,7 @@ Args parse(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string f = argv[i];
     auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(f + ": missing value\n" + kUsage);
+      if (i + 1 >= argc) throw std::invalid_argument(f + ": missing value (see --help)");
       return argv[++i];
     };
     if (f == "--help" || f == "-h") {
@@ -63,7 +63,7 @@ Args parse(int argc, char** argv) {
     else if (f == "--policy-run") a.policy_run = value();
     else if (f == "--noise-std") a.noise_std = parse_number_flag(f, value(), 0.0, 1e6);
     else if (f == "--out") a.out = value();
-    else throw std::invalid_argument("unknown option " + f + "\n" + kUsage);
+    else throw std::invalid_argument("unknown option " + f + " (see --help)");
   }
   return a;
 }

@@ -17,6 +17,7 @@ add_executable(mvrl_tests
   test_experiment.cpp
   test_gp.cpp
   test_gradient_step.cpp
+  test_hostile_inputs.cpp
   test_models.cpp
   test_multi_view_model.cpp
   test_multi_view_training.cpp
@@ -39,7 +40,11 @@ add_executable(mvrl_tests
 )
 target_link_libraries(mvrl_tests PRIVATE mvrl_catch_main mvrl::algorithms mvrl::envs mvrl::core)
 mvrl_reuse_torch_pch(mvrl_tests)
-target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                              MVRL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+# test_hostile_inputs.cpp runs the executables.
+add_dependencies(mvrl_tests mvrl_policy_learning mvrl_model_based mvrl_pong_model mvrl_pong_collect mvrl_env
+                 mvrl_plot mvrl_gp_bench)
 # `-w NoTests`: an entry whose name matches no TEST_CASE (a name holding `;`
 # is split by CMake into such entries) fails instead of passing with
 # "No tests ran". scripts/check_test_count.sh checks the counts agree.
