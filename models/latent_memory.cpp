@@ -49,7 +49,9 @@ DiagGaussian LatentMemoryImpl::forward_sequence(const torch::Tensor& z, const to
   // torch's LSTM wants its state as [layers, B, hidden].
   auto [out, hc] = lstm->forward(input, std::make_tuple(state.h.unsqueeze(0), state.c.unsqueeze(0)));
   state = {std::get<0>(hc).squeeze(0), std::get<1>(hc).squeeze(0)};
-  return head(out);
+  DiagGaussian p = head(out);
+  if (!options.residual()) return p;
+  return DiagGaussian(p.mean + z, p.log_std);
 }
 
 DiagGaussian LatentMemoryImpl::step(const torch::Tensor& z, const torch::Tensor& actions, MemoryState& state) {

@@ -1,7 +1,7 @@
 // The shared memory model of the multi-view model: an LSTM over
 // concat(s_t, a_t) (one-hot for discrete actions) whose hidden state h_{t+1}
 // gives p(s_{t+1} | h_{t+1}) through a Gaussian head with state-dependent
-// std. Batch-first, like the Pong sequence loader: [B, T, ...].
+// std (with `residual`, the head gives s_{t+1} - s_t). Batch-first, like the Pong sequence loader: [B, T, ...].
 #pragma once
 
 #include <torch/torch.h>
@@ -17,6 +17,11 @@ struct LatentMemoryOptions {
   TORCH_ARG(int64_t, action_dim);  // number of actions (discrete) or dimensions (continuous)
   TORCH_ARG(bool, discrete);
   TORCH_ARG(int64_t, hidden) = 32;
+  // The predicted mean as s_t plus a learned change (as MPC dynamics models
+  // predict state differences, Nagabandi et al. 2018): the identity part of
+  // the dynamics costs nothing to learn from a few hundred transitions.
+  // Off: the head gives the mean itself.
+  TORCH_ARG(bool, residual) = false;
 };
 
 // LSTM state, each [B, hidden]; undefined tensors mean "zeros".

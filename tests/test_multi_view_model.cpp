@@ -110,6 +110,33 @@ TEST_CASE("multi-view model: latent memory shapes, and a sequence equals steppin
   REQUIRE(same_shape(cs.h, {2, 32}));  // 32 units by default
 }
 
+TEST_CASE("multi-view model: a residual memory predicts s_t plus the head's output", "[multi_view_model]") {
+  torch::manual_seed(3);
+  LatentMemory plain(LatentMemoryOptions(4, 2, /*discrete=*/true).hidden(8));
+  LatentMemory residual(LatentMemoryOptions(4, 2, /*discrete=*/true).hidden(8).residual(true));
+  {
+    torch::NoGradGuard no_grad;
+    const auto from = plain->named_parameters();
+    for (auto& q : residual->named_parameters()) q.value().copy_(from[q.key()]);
+  }
+  const auto z = torch::randn({3, 6, 4});
+  const auto actions = torch::randint(0, 2, {3, 6}, torch::kInt64);
+  MemoryState a, b;
+  const auto p = plain->forward_sequence(z, actions, a);
+  const auto r = residual->forward_sequence(z, actions, b);
+  REQUIRE(torch::allclose(r.mean, p.mean + z, 1e-5, 1e-6));
+  REQUIRE(torch::equal(r.log_std, p.log_std));
+  REQUIRE(torch::equal(a.h, b.h));
+  // A head that outputs nothing leaves the latent where it is.
+  {
+    torch::NoGradGuard no_grad;
+    residual->head->mean->weight.zero_();
+    residual->head->mean->bias.zero_();
+  }
+  MemoryState c;
+  REQUIRE(torch::allclose(residual->forward_sequence(z, actions, c).mean, z, 0, 0));
+}
+
 TEST_CASE("multi-view model: a conv and an MLP view around one memory", "[multi_view_model]") {
   torch::manual_seed(3);
   MultiViewModel model(

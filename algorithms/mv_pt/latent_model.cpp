@@ -20,6 +20,7 @@ LatentModelOptions read_latent_model_options(ConfigReader& c) {
                            ? LatentModelOptions::AlignmentFrames::kIndependent
                            : LatentModelOptions::AlignmentFrames::kCorresponding;
   o.filtering_posterior = c.boolean("filtering_posterior", o.filtering_posterior);
+  o.memory_residual = c.boolean("memory_residual", o.memory_residual);
   auto l = c.object_or_empty("learner");
   o.learner = read_learner_options(l);
   l.finish();
@@ -40,7 +41,8 @@ LatentModel::LatentModel(const LatentModelOptions& options, const std::vector<Sp
   model_ = MultiViewModel(MultiViewModelOptions(specs, action_space.dim(), action_space.is_discrete())
                               .latent_dim(options.latent_dim)
                               .memory_hidden(options.memory_hidden)
-                              .filtering_posterior(options.filtering_posterior));
+                              .filtering_posterior(options.filtering_posterior)
+                              .memory_residual(options.memory_residual));
   learner_ = std::make_unique<MultiViewLearner>(model_, options.learner);
   for (int64_t v = 1; v < num_views(); ++v)
     for (const auto& p : model_->view_module(v)->parameters()) correspondence_params_.push_back(p);

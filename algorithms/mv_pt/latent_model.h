@@ -36,6 +36,9 @@ struct LatentModelOptions {
   // The paper's q(s_t | H_t) (MultiViewModelOptions::filtering_posterior);
   // needs learner.objective "elbo".
   bool filtering_posterior = false;
+  // The memory predicts s_{t+1} - s_t (LatentMemoryOptions::residual); not
+  // in the paper, which leaves the memory's parametrisation open.
+  bool memory_residual = false;
   // The learner's "learner" subsection; windows of `length` transitions,
   // so episodes shorter than that train nothing.
   MultiViewLearnerOptions learner;
