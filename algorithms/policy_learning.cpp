@@ -228,7 +228,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     rows.push_back({"count/target_view_interactions", static_cast<double>(target_view)});
     for (int v = 0; v < nv; ++v) {
       // The same test episodes at every evaluation, so curves compare like with like.
-      const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), 7777 + static_cast<uint64_t>(v));
+      const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), RngStream::kEvalEnvs, static_cast<uint64_t>(v));
       EvalResult r = evaluate(trainer->policy_for_view(v), x.env, trainer->eval_schedule(v), x.eval.episodes,
                               eval_seed, x.eval.num_envs, x.eval.deterministic);
       if (r.interrupted) {
@@ -342,7 +342,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
       sched.dropout = p;
       sched.dropout_views = {x.robustness.view};
       sched.failure = x.robustness.failure;
-      const uint64_t rs = derive_seed(static_cast<uint64_t>(seed), 9999);
+      const uint64_t rs = derive_seed(static_cast<uint64_t>(seed), RngStream::kRobustnessEval);
       EvalResult r = evaluate(trainer->policy_for_view(x.robustness.view), x.env, sched, x.robustness.episodes, rs,
                               x.eval.num_envs, x.eval.deterministic);
       if (r.interrupted) {  // stopped before the summary: the resumed run redoes this part

@@ -12,7 +12,7 @@ class RandomTrainer : public Trainer {
   explicit RandomTrainer(const TrainerContext& ctx)
       : vec_([&] { return make_multi_view_env(ctx.env); }, ctx.env.num_envs, ctx.env.threads),
         policy_(vec_.action_space()) {
-    obs_ = vec_.reset(derive_seed(ctx.seed, 17));
+    obs_ = vec_.reset(derive_seed(ctx.seed, RngStream::kRandomPolicyEnvs));
   }
 
   int64_t interactions() const override { return interactions_; }

@@ -38,10 +38,10 @@ MultiViewObs MultiViewEnv::reset(std::optional<uint64_t> seed) {
   if (seed || !seeded_) {
     const uint64_t s = seed.value_or(0);
     seeded_ = true;
-    for (size_t j = 0; j < view_rngs_.size(); ++j) view_rngs_[j].reseed(derive_seed(s, 1 + j));
-    schedule_rng_.reseed(derive_seed(s, 1000003));
+    for (size_t j = 0; j < view_rngs_.size(); ++j) view_rngs_[j].reseed(derive_seed(s, RngStream::kViewNoise, j));
+    schedule_rng_.reseed(derive_seed(s, RngStream::kViewSchedule));
     t_ = 0;
-    return observe(env_->reset(derive_seed(s, 0)));
+    return observe(env_->reset(derive_seed(s, RngStream::kBaseEnv)));
   }
   t_ = 0;
   return observe(env_->reset());

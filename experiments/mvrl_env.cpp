@@ -194,7 +194,7 @@ int rollout(const Args& a) {
   if (!actions.empty() && static_cast<int64_t>(actions.size()) < steps)
     throw std::invalid_argument("--actions: " + a.actions + " has " + std::to_string(actions.size()) +
                                 " actions, --steps asks for " + std::to_string(steps));
-  Rng rng(derive_seed(a.seed, 424242));
+  Rng rng(derive_seed(a.seed, RngStream::kEnvToolActions));
   std::ofstream out(a.out);
   if (!out) throw std::invalid_argument("--out: cannot write " + a.out);
   out.precision(9);
@@ -415,7 +415,7 @@ cv::Mat side_by_side(const cv::Mat& raw_rgb, const MultiViewObs& obs, const Mult
 int render_frames(const Args& a, const EnvConfig& cfg) {
   auto env = make_env(cfg.name, cfg.options);
   const int64_t steps = a.steps > 0 ? a.steps : 200;
-  Rng rng(derive_seed(a.seed, 424242));
+  Rng rng(derive_seed(a.seed, RngStream::kEnvToolActions));
   env->reset(a.seed);
   cv::Mat first = env->render();
   if (first.empty()) throw std::invalid_argument("frames: env \"" + cfg.name + "\" cannot render");
@@ -456,7 +456,7 @@ int frames(const Args& a) {
   cv::VideoWriter video(video_file, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0,
                         cv::Size(2 * pong::kWidth, 2 * pong::kHeight));
   if (!video.isOpened()) throw std::runtime_error("frames: cannot write " + video_file + " (OpenCV MJPG writer)");
-  Rng rng(derive_seed(a.seed, 424242));
+  Rng rng(derive_seed(a.seed, RngStream::kEnvToolActions));
   MultiViewObs obs = env->reset(a.seed);
   Progress progress("frames", steps, "frames");
   for (int64_t t = 0; t < steps; ++t) {

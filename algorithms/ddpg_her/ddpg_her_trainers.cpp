@@ -32,7 +32,7 @@ class DdpgHerTrainer : public Trainer {
       auto vec = make_training_vec_env(ctx.env, ctx.env.schedule, cfg.rollouts);
       auto adapter = ObservationAdapter::concat(observation_part_spaces(vec->view_spaces(), G), indicator);
       agents_.push_back(std::make_unique<DdpgHerAgent>(cfg, adapter, proto, std::move(vec), ctx.total_interactions,
-                                                       "train/", derive_seed(ctx.seed, 31)));
+                                                       "train/", derive_seed(ctx.seed, RngStream::kTrainEnvs)));
       return;
     }
     const int64_t per_agent = std::max<int64_t>(1, ctx.total_interactions / nv);
@@ -41,7 +41,7 @@ class DdpgHerTrainer : public Trainer {
       auto adapter = ObservationAdapter::single(observation_part_spaces(vec->view_spaces(), G), v);
       agents_.push_back(std::make_unique<DdpgHerAgent>(cfg, adapter, proto, std::move(vec), per_agent,
                                                        "train/" + ctx.env.view_names[static_cast<size_t>(v)] + "/",
-                                                       derive_seed(ctx.seed, 31 + static_cast<uint64_t>(v))));
+                                                       derive_seed(ctx.seed, RngStream::kTrainEnvs, static_cast<uint64_t>(v))));
     }
   }
 

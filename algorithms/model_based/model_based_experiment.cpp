@@ -112,7 +112,7 @@ json run_one(const Experiment& x, const std::string& method, int64_t seed, const
       if (!sees_all || !all_views_return) {
         // The same test episodes at every evaluation.
         const EvalResult r = evaluate(trainer->policy_for_view(view), x.env, schedule, x.eval_episodes,
-                                      derive_seed(static_cast<uint64_t>(seed), 7777 + v), 1);
+                                      derive_seed(static_cast<uint64_t>(seed), RngStream::kEvalEnvs, v), 1);
         if (sees_all) all_views_return = r.mean_return();
         log.write(trainer->interactions(), "eval/return/" + x.env.view_names[static_cast<size_t>(v)],
                   r.mean_return());

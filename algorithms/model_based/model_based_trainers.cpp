@@ -111,7 +111,7 @@ class ModelBasedTrainer : public Trainer {
  private:
   double collect_rollout() {
     const Space& space = env_->action_space();
-    MultiViewObs obs = env_->reset(derive_seed(seed_, 1000 + static_cast<uint64_t>(rollouts_)));
+    MultiViewObs obs = env_->reset(derive_seed(seed_, RngStream::kEpisodeResets, static_cast<uint64_t>(rollouts_)));
     const bool random = rollouts_ < o_.random_rollouts;
     planner_->reset();
     double ret = 0.0;

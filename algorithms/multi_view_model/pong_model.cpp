@@ -155,7 +155,7 @@ std::string dim_tag(const std::string& prefix, int64_t k) {
 // length, as its encoder's input offset (its own random stream: the training
 // draws are the same with or without it).
 void center_inputs(MultiViewModel& model, const pong::SequenceLoader& loader, const Config& x) {
-  Rng rng(derive_seed(x.seed, 500));
+  Rng rng(derive_seed(x.seed, RngStream::kPongCenterInputs));
   const auto sample = loader.sample(64, static_cast<int>(x.learner.length), rng);
   for (int64_t v = 0; v < model->num_views(); ++v) {
     auto* vae = dynamic_cast<ConvVAEImpl*>(model->view_module(v).get());
@@ -315,13 +315,13 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   const uint64_t stream = static_cast<uint64_t>(
       std::find(pong::paper_view_names().begin(), pong::paper_view_names().end(), partner) -
       pong::paper_view_names().begin());
-  Rng data_rng(derive_seed(x.seed, 100 + stream));
-  Rng val_rng(derive_seed(x.seed, 200));  // the same held-out sequences for every pair
+  Rng data_rng(derive_seed(x.seed, RngStream::kPongPairData, stream));
+  Rng val_rng(derive_seed(x.seed, RngStream::kPongValidation));  // the same held-out sequences for every pair
   const MultiViewBatch val = to_batch(val_loader.sample(static_cast<int>(x.eval.batch), static_cast<int>(x.eval.length), val_rng));
 
   std::unique_ptr<MultiViewLearner> learner_ptr;
   auto build = [&] {
-    torch::manual_seed(derive_seed(x.seed, stream));
+    torch::manual_seed(derive_seed(x.seed, RngStream::kPongPairModel, stream));
     learner_ptr = std::make_unique<MultiViewLearner>(make_model(x, 2, train->num_actions(), loader), x.learner, views);
   };
   build();
@@ -453,7 +453,7 @@ double peak_rss_mib() {
 int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> train, const RunDir& top) {
   const std::string partner = x.partners.front();
   pong::SequenceLoader loader(train, {"original", partner}, x.corresponding);
-  Rng rng(derive_seed(x.seed, 300));
+  Rng rng(derive_seed(x.seed, RngStream::kPongBenchmark));
   torch::manual_seed(x.seed);
   MultiViewModel model = make_model(x, 2, train->num_actions(), loader);
   MultiViewLearner learner(model, x.learner, {"original", partner});

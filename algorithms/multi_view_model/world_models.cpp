@@ -50,8 +50,8 @@ WorldModelsResult run_world_models(const WorldModelsOptions& o, std::shared_ptr<
   // World Models agent fed several views would see.
   pong::SequenceLoader loader(train, o.views, /*corresponding=*/false);
   pong::SequenceLoader val_loader(validation, o.views, /*corresponding=*/true);
-  torch::manual_seed(derive_seed(seed, 400));
-  Rng rng(derive_seed(seed, 401)), val_rng(derive_seed(seed, 200));
+  torch::manual_seed(derive_seed(seed, RngStream::kWorldModelsTorch));
+  Rng rng(derive_seed(seed, RngStream::kWorldModelsData)), val_rng(derive_seed(seed, RngStream::kPongValidation));
   const auto val = val_loader.sample(static_cast<int>(eval_batch), static_cast<int>(eval_length), val_rng);
 
   // A one-view multi-view model is exactly one conv VAE (its memory unused),

@@ -126,12 +126,12 @@ class MvMbTrainer : public Trainer {
     if (!started_) {
       // Random rollouts under the same step cap as the training ones (the paper: at most 40 steps each).
       interactions_ += gather_random_rollouts(train_env_, c_.random_rollouts, c_.random_rollouts, c_.task_view,
-                                              derive_seed(ctx_.seed, 41), buffer_);
+                                              derive_seed(ctx_.seed, RngStream::kRandomRollouts), buffer_);
       model_.set_scaling(buffer_);
       const auto t0 = clock::now();
       log_model(log, model_.fit(buffer_, c_.pretrain_iterations));
       model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
-      obs_ = vec_->reset(derive_seed(ctx_.seed, 43));
+      obs_ = vec_->reset(derive_seed(ctx_.seed, RngStream::kMpcEnv));
       starts_ = torch::ones({1}, torch::kBool);
       started_ = true;
     }

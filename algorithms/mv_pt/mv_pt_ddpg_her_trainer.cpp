@@ -62,7 +62,7 @@ class MvPtDdpgHerTrainer : public Trainer {
                             return model_->infer(c_.policy_view, rows, training_ && c_.sample_latent());
                           }};
     agent_ = std::make_unique<DdpgHerAgent>(c.ddpg, adapter, proto_, std::move(vec), ctx.total_interactions, "train/",
-                                            derive_seed(ctx.seed, 31), std::move(replay));
+                                            derive_seed(ctx.seed, RngStream::kTrainEnvs), std::move(replay));
     agent_->set_episode_observer([this](const HerEpisode& e) { add_to_model_data(e); });
   }
 
@@ -85,7 +85,7 @@ class MvPtDdpgHerTrainer : public Trainer {
       for (const auto& s : probe->view_spaces()) full_dims.push_back(s.flat_size());
       EpisodeBuffer full(full_dims, false, action_dim_);
       random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
-                                             derive_seed(ctx_.seed, 41), full);
+                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts), full);
       interactions_ += random_steps_;
       data_ = std::make_unique<EpisodeBuffer>(observation_parts(full, part_dims_, action_dim_));
       const auto t1 = clock::now();

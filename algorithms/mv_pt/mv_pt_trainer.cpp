@@ -100,7 +100,7 @@ class MvPtTrainer : public Trainer {
         [this](const VecObs& obs) { return active_->infer(obs, training_ && c_.sample_latent()); },
         model_.latent_dim());
     agent_ = std::make_unique<PpoAgent>(c.ppo, adapter, std::move(vec), ctx.total_interactions, "train/",
-                                        derive_seed(ctx.seed, 31));
+                                        derive_seed(ctx.seed, RngStream::kTrainEnvs));
     agent_->set_step_observer([this](const VecObs& obs, const torch::Tensor& a, const VecStep& s) {
       for (Episode& e : recorder_->observe(obs, a, s)) buffer_.add(std::move(e));
       // A truncated episode's value bootstrap then reads its final
@@ -134,7 +134,7 @@ class MvPtTrainer : public Trainer {
     if (!started_) {
       const auto t0 = clock::now();
       random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
-                                             derive_seed(ctx_.seed, 41), buffer_);
+                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts), buffer_);
       interactions_ += random_steps_;
       const auto t1 = clock::now();
       model_.set_scaling(buffer_);
@@ -223,7 +223,7 @@ class MvPtTrainer : public Trainer {
     for (size_t k = 0; k < target_envs_.size(); ++k) {
       VecEnv& env = *target_envs_[k];
       EpisodeRecorder recorder(env.num_envs(), env.num_views());
-      VecObs obs = env.reset(derive_seed(ctx_.seed, 1000 + static_cast<uint64_t>(target_calls_) * 64 + k));
+      VecObs obs = env.reset(derive_seed(ctx_.seed, RngStream::kEpisodeResets, static_cast<uint64_t>(target_calls_) * 64 + k));
       int64_t episodes = 0;
       test_policy_->episode_start(torch::ones({env.num_envs()}, torch::kBool));
       while (episodes < c_.target_policy_episodes) {

@@ -30,7 +30,7 @@ class PerViewPpoTrainer : public Trainer {
       auto adapter = ObservationAdapter::single(vec->view_spaces(), v);
       agents_.push_back(std::make_unique<PpoAgent>(cfg, adapter, std::move(vec), per_agent,
                                                    "train/" + ctx.env.view_names[static_cast<size_t>(v)] + "/",
-                                                   derive_seed(ctx.seed, 31 + static_cast<uint64_t>(v))));
+                                                   derive_seed(ctx.seed, RngStream::kTrainEnvs, static_cast<uint64_t>(v))));
     }
   }
 
@@ -75,7 +75,7 @@ class MultiViewPpoTrainer : public Trainer {
     auto vec = make_training_vec_env(ctx.env, ctx.env.schedule, cfg.num_envs);
     auto adapter = ObservationAdapter::concat(vec->view_spaces(), indicator);
     agent_ = std::make_unique<PpoAgent>(cfg, adapter, std::move(vec), ctx.total_interactions, "train/",
-                                        derive_seed(ctx.seed, 31));
+                                        derive_seed(ctx.seed, RngStream::kTrainEnvs));
   }
 
   int64_t interactions() const override { return interactions_; }

@@ -59,7 +59,7 @@ CollectResult collect_dataset(const CollectConfig& x, const std::string& file, b
 
   CollectResult res;
   double return_sum = 0;
-  Rng policy_rng(derive_seed(x.seed, 777));
+  Rng policy_rng(derive_seed(x.seed, RngStream::kPongCollectPolicy));
   Progress progress("collect " + x.name, x.episodes, "episodes");
   const auto t0 = std::chrono::steady_clock::now();
   VecObs obs = vec.reset(x.seed);
