@@ -130,7 +130,11 @@ int run_main(const std::string& program, int (*body)(int, char**), int argc, cha
     std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what()).c_str());
     return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what()).c_str());
+    // LibTorch's errors (c10::Error) append a stack trace to the message.
+    std::string message = e.what();
+    const size_t trace = message.find("\nException raised from ");
+    if (trace != std::string::npos) message.resize(trace);
+    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(message).c_str());
     return 1;
   }
 }

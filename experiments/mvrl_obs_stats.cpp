@@ -103,9 +103,10 @@ class RecordingPolicy : public Policy {
   double count_ = 0;
 };
 
-json measure(Policy& policy, const EnvConfig& env, int episodes, uint64_t seed, json& returns) {
+json measure(Policy& policy, const EnvConfig& env, const ViewSchedule& schedule, int episodes, uint64_t seed,
+             json& returns) {
   RecordingPolicy rec(policy);
-  const EvalResult r = evaluate(rec, env, ViewSchedule::fixed(0), episodes, seed, 1, /*deterministic=*/true);
+  const EvalResult r = evaluate(rec, env, schedule, episodes, seed, 1, /*deterministic=*/true);
   returns = r.mean_return();
   json s = rec.stats();
   s["episodes"] = episodes;
@@ -129,6 +130,7 @@ int body(int argc, char** argv) {
   const Args a = parse(argc, argv);
   json env_json;
   std::unique_ptr<Trainer> trainer;
+  EnvConfig run_env;  // the policy acts in its run's env, with all its views (MV-MF reads every view)
   if (!a.policy_run.empty()) {
     RunDir run(a.policy_run);
     if (!path_exists(run.config_file()))
@@ -147,6 +149,7 @@ int body(int argc, char** argv) {
                                   "observation its policy visits");
     ConfigReader env_reader(env_json, "env");
     const EnvConfig env_cfg = read_env_config(env_reader);
+    run_env = env_cfg;
     const std::string method = config["method"].get<std::string>();
     ConfigReader section(config.value(method, json::object()), method);
     trainer = make_trainer(method, section,
@@ -172,10 +175,11 @@ int body(int argc, char** argv) {
   torch::manual_seed(a.seed);
   RandomPolicy random(probe->action_space());
   json ret;
-  out["random"] = measure(random, env, a.episodes, derive_seed(a.seed, 1), ret);
+  out["random"] = measure(random, env, ViewSchedule::fixed(0), a.episodes, derive_seed(a.seed, RngStream::kObsStatsRandom), ret);
   std::fprintf(stderr, "random: %d episodes, mean return %.2f\n", a.episodes, ret.get<double>());
   if (trainer) {
-    out["policy"] = measure(trainer->policy_for_view(0), env, a.episodes, derive_seed(a.seed, 2), ret);
+    // View 0 (the identity) is recorded; the schedule is the one the run evaluates view 0 with.
+    out["policy"] = measure(trainer->policy_for_view(0), run_env, trainer->eval_schedule(0), a.episodes, derive_seed(a.seed, RngStream::kObsStatsPolicy), ret);
     out["policy_run"] = a.policy_run;
     std::fprintf(stderr, "policy: %d episodes, mean return %.2f\n", a.episodes, ret.get<double>());
   }

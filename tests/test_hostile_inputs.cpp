@@ -4,6 +4,7 @@
 // datasets, bad action files. Each child must exit (no crash, no hang) with
 // status 0, or 1/2 and one line on stderr saying what is wrong. Seeded, so
 // a failure reproduces; the mutation that failed is printed.
+#include <algorithm>
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -347,12 +348,19 @@ int collect_check_body(int argc, char** argv) {  // mvrl_pong_collect up to its 
   return 0;
 }
 
+// run_main of `body` in this process as program `exe`, its stderr captured.
+ChildResult run_body_in_process(const std::string& exe, int (*body)(int, char**), const std::vector<std::string>& argv);
+
 // run_main of `exe`'s body in this process, its stderr captured.
 ChildResult run_main_in_process(const std::string& exe, const std::vector<std::string>& argv) {
   int (*body)(int, char**) = exe == "mvrl_policy_learning" ? policy_body
                              : exe == "mvrl_model_based"   ? model_based_body
                              : exe == "mvrl_pong_model"    ? pong_model_body
                                                            : collect_check_body;
+  return run_body_in_process(exe, body, argv);
+}
+
+ChildResult run_body_in_process(const std::string& exe, int (*body)(int, char**), const std::vector<std::string>& argv) {
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
@@ -372,6 +380,22 @@ ChildResult run_main_in_process(const std::string& exe, const std::vector<std::s
 }
 
 }  // namespace
+
+namespace {
+int torch_error_body(int, char**) {
+  TORCH_CHECK(false, "The size of tensor a (2) must match the size of tensor b (6)");
+  return 0;
+}
+}  // namespace
+
+TEST_CASE("hostile inputs: an error raised inside LibTorch is reported on one line, without its stack trace",
+          "[hostile]") {
+  const ChildResult r = run_body_in_process("mvrl_tool", torch_error_body, {"mvrl_tool"});
+  CHECK(r.status == 1);
+  CHECK(r.err.find("mvrl_tool: error: The size of tensor a (2) must match the size of tensor b (6)") == 0);
+  CHECK(r.err.find("frame #") == std::string::npos);
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+}
 
 TEST_CASE("hostile inputs: bad command lines exit cleanly with one line", "[hostile]") {
   const std::string dir = mvrl_test::temp_dir("hostile_cli");
