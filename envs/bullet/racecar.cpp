@@ -44,8 +44,10 @@ Racecar::Racecar(const RacecarOptions& options) : impl_(std::make_unique<Impl>()
   spec_.action_space = options.discrete ? Space::discrete(9) : Space::box({2}, -1.0f, 1.0f);
   spec_.max_episode_steps = options.max_episode_steps;
   spec_.reward_threshold = 5.0;
-  spec_.obs_mean = {0.0f, 0.0f};
-  spec_.obs_std = {5.0f, 5.0f};  // the ball starts 5-7 m away
+  // Measured by mvrl_obs_stats (docs/normalisation.md): 300 random-action
+  // episodes and 300 of a trained MV-MF policy (racecar_mvmf.json, seed 0,
+  // 131,072 interactions, return -48.7) acting in the original view.
+  spec_.set_observation_stats({-0.04553f, 0.01706f}, {4.338f, 4.311f}, {-0.1554f, 0.2163f}, {3.013f, 2.126f});
 }
 
 Racecar::~Racecar() = default;
