@@ -6,6 +6,8 @@
 #include <iostream>
 #include <stdexcept>
 
+#include <c10/util/Exception.h>
+
 namespace mvrl {
 
 int64_t parse_int_flag(const std::string& flag, const std::string& text, int64_t lo, int64_t hi) {
@@ -129,12 +131,12 @@ int run_main(const std::string& program, int (*body)(int, char**), int argc, cha
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what()).c_str());
     return 2;
+  } catch (const c10::Error& e) {
+    // what() would append LibTorch's stack trace (as core/checkpoint.cpp does, keep the message).
+    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what_without_backtrace()).c_str());
+    return 1;
   } catch (const std::exception& e) {
-    // LibTorch's errors (c10::Error) append a stack trace to the message.
-    std::string message = e.what();
-    const size_t trace = message.find("\nException raised from ");
-    if (trace != std::string::npos) message.resize(trace);
-    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(message).c_str());
+    std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what()).c_str());
     return 1;
   }
 }
