@@ -9,16 +9,9 @@
 #include <torch/torch.h>
 
 #include "algorithms/flat_adam.h"
+#include "core/errors.h"
 
 namespace mvrl {
-
-// A loss or gradient norm that is NaN or infinite: the step is not taken,
-// so the parameters stay finite; the experiment loop stops that run and
-// keeps its last good checkpoint.
-class NonFiniteLoss : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct GradientClip {
   double max_norm = 0.0;   // global L2 norm clip (0: off)

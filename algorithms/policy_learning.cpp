@@ -1,20 +1,17 @@
 #include "algorithms/policy_learning.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 
 #include "algorithms/evaluation.h"
-#include "algorithms/gradient_step.h"
 #include "algorithms/trainer.h"
 #include "core/checkpoint.h"
 #include "core/device.h"
 #include "core/plot.h"
-#include "core/progress.h"
-#include "core/resume.h"
 #include "core/run_dir.h"
+#include "core/run_loop.h"
 #include "core/signals.h"
 
 namespace mvrl {
@@ -118,28 +115,8 @@ struct RunOutcome {
   bool failed = false;  // a non-finite loss; summary says where
 };
 
-RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed, const std::string& dir,
-                   bool resume) {
-  // The run's own config: the experiment's, narrowed to this method and seed.
-  json run_config = x.resolved;
-  run_config.erase("seeds");
-  run_config.erase("methods");
-  run_config["seed"] = seed;
-  run_config["method"] = method;
-  // The plot legend: the experiment's label names a one-method experiment; with several methods it names none of them.
-  if (!run_config.contains("label") || run_config["label"] == "" || x.methods.size() > 1) run_config["label"] = method;
-
-  RunDir run(dir);
-  TrainerContext ctx{x.env, static_cast<uint64_t>(seed), x.total_interactions};
-  std::unique_ptr<Trainer> trainer;
-  auto build = [&] {
-    torch::manual_seed(static_cast<uint64_t>(seed));
-    ConfigReader section(x.method_sections.at(method), method);
-    trainer = make_trainer(method, section, ctx);
-    run_config[method] = section.resolved();
-  };
-  build();
-
+// What the evaluations of one run have found so far; checkpointed with it.
+struct EvalRecord {
   // next_eval: the step of the next regular evaluation; last_eval_step: the
   // step of the last one done (the final evaluation at total_interactions
   // need not fall on a multiple of eval.every).
@@ -149,44 +126,9 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   // Per view: the first evaluation at the threshold in that view, in both
   // counts (every interaction, and that view's own: view_interactions()).
   json view_solved = json::object();
-  double solved_wall = -1, resumed_wall = 0;
-  std::unique_ptr<CheckpointReader> loaded;
-  const std::string latest = !resume ? "" : resume_from_newest(run.checkpoints_dir(), [&](const std::string& file, int attempt) {
-    if (attempt > 0) build();  // a failed load may have left the trainer half-restored
-    auto ck = std::make_unique<CheckpointReader>(file, "policy_learning");
-    trainer->load(*ck);
-    next_eval = ck->counter("next_eval");
-    // Checkpoints from before last_eval_step were written right after an evaluation.
-    last_eval_step = ck->has("counter.last_eval_step") ? ck->counter("last_eval_step") : trainer->interactions();
-    last_eval = ck->json_value("last_eval");
-    if (ck->has("json.last_success")) last_success = ck->json_value("last_success");
-    solved_at = ck->counter("solved_at");
-    if (ck->has("json.view_solved")) view_solved = ck->json_value("view_solved");
-    if (ck->has("counter.solved_target_view")) solved_target_view = ck->counter("solved_target_view");
-    solved_wall = ck->json_value("solved_wall").get<double>();
-    resumed_wall = ck->json_value("wall_time").get<double>();
-    ck->restore_torch_rng();
-    loaded = std::move(ck);
-  });
-  if (loaded) {
-    restore_scalars_position(*loaded, run.scalars_file(), trainer->interactions());
-    loaded.reset();
-    std::fprintf(stderr, "resuming %s from %s (%lld interactions)\n", dir.c_str(), latest.c_str(),
-                 static_cast<long long>(trainer->interactions()));
-  } else if (!resume || !fs::exists(run.config_file())) {
-    write_json_atomic(run.config_file(), run_config);
-  }
-  ScalarWriter log(run.scalars_file(), /*append=*/!latest.empty());
-  const std::string about = trainer->description();
-  if (!about.empty()) std::fprintf(stderr, "%s seed %lld: %s\n", method.c_str(), static_cast<long long>(seed), about.c_str());
+  double solved_wall = -1;
 
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  CheckpointSchedule schedule(x.checkpoint_every, x.checkpoint_minutes, trainer->interactions());
-  std::string last_checkpoint = latest;
-  auto checkpoint = [&]() {
-    CheckpointWriter ck("policy_learning");
-    trainer->save(ck);
+  void save(CheckpointWriter& ck) const {
     ck.add_counter("next_eval", next_eval);
     ck.add_counter("last_eval_step", last_eval_step);
     ck.add_json("last_eval", last_eval);
@@ -195,144 +137,188 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     ck.add_json("view_solved", view_solved);
     ck.add_counter("solved_target_view", solved_target_view);
     ck.add_json("solved_wall", solved_wall);
-    ck.add_json("wall_time", elapsed() + resumed_wall);
-    ck.add_torch_rng();
-    add_scalars_position(ck, log);
-    last_checkpoint = run.checkpoints_dir() + "/ckpt_" + std::to_string(trainer->interactions()) + ".pt";
-    ck.save(last_checkpoint);
-    keep_last_checkpoints(run.checkpoints_dir(), 2);
-    schedule.written(trainer->interactions());
-  };
+  }
+  void load(CheckpointReader& ck, int64_t interactions) {
+    next_eval = ck.counter("next_eval");
+    // Checkpoints from before last_eval_step were written right after an evaluation.
+    last_eval_step = ck.has("counter.last_eval_step") ? ck.counter("last_eval_step") : interactions;
+    last_eval = ck.json_value("last_eval");
+    if (ck.has("json.last_success")) last_success = ck.json_value("last_success");
+    solved_at = ck.counter("solved_at");
+    if (ck.has("json.view_solved")) view_solved = ck.json_value("view_solved");
+    if (ck.has("counter.solved_target_view")) solved_target_view = ck.counter("solved_target_view");
+    solved_wall = ck.json_value("solved_wall").get<double>();
+  }
+};
 
-  Progress progress(x.name + " " + method + " seed " + std::to_string(seed), x.total_interactions, "steps");
-  const int64_t resumed_from = trainer->interactions();
-  const int nv = static_cast<int>(x.env.view_names.size());
-  double eval_seconds = 0;
-  // One evaluation: test episodes in every view. Its rows are written
-  // together at the end, so a stop in the middle leaves none of them (and
-  // the resumed run evaluates again).
-  auto evaluate_all = [&]() -> bool {
-    const double e0 = elapsed();
-    const int64_t step = trainer->interactions();
-    // Stochastic test policies draw from torch's generator: a stop in the
-    // middle puts it back, so the checkpoint holds the state the evaluation
-    // started from and the resumed run draws the same actions.
-    auto generator = at::detail::getDefaultCPUGenerator();
-    const torch::Tensor generator_state = generator.get_state();
-    std::vector<std::pair<std::string, double>> rows;
-    json eval = last_eval, success = last_success, solved_views = view_solved;
-    double sum = 0, success_sum = 0, success_min = 1;
-    int success_views = 0;
-    const std::vector<int64_t> counts = trainer->view_interactions(nv);
-    const int64_t target_view = *std::min_element(counts.begin(), counts.end());
-    rows.push_back({"count/target_view_interactions", static_cast<double>(target_view)});
-    for (int v = 0; v < nv; ++v) {
-      // The same test episodes at every evaluation, so curves compare like with like.
-      const uint64_t eval_seed = derive_seed(static_cast<uint64_t>(seed), RngStream::kEvalEnvs, static_cast<uint64_t>(v));
-      EvalResult r = evaluate(trainer->policy_for_view(v), x.env, trainer->eval_schedule(v), x.eval.episodes,
-                              eval_seed, x.eval.num_envs, x.eval.deterministic);
-      if (r.interrupted) {
-        generator.set_state(generator_state);
-        return false;
-      }
-      const std::string& name = x.env.view_names[static_cast<size_t>(v)];
-      rows.push_back({"eval/return/" + name, r.mean_return()});
-      rows.push_back({"count/view_interactions/" + name, static_cast<double>(counts[v])});
-      eval[name] = r.mean_return();
-      const bool view_ok = x.solved_success > 0 ? !r.successes.empty() && r.success_rate() >= x.solved_success
-                                                : x.env_threshold != 0 && r.mean_return() >= x.env_threshold;
-      if (view_ok && !solved_views.contains(name))
-        solved_views[name] = {{"interactions", step}, {"view_interactions", counts[v]}};
-      sum += r.mean_return();
-      // Goal-conditioned envs (parking) also report the test success rate.
-      if (!r.successes.empty()) {
-        rows.push_back({"eval/success/" + name, r.success_rate()});
-        success[name] = r.success_rate();
-        success_sum += r.success_rate();
-        success_min = std::min(success_min, r.success_rate());
-        ++success_views;
-      }
+// One method and seed: a trainer, trained one iteration at a time and
+// tested in every view every eval.every interactions.
+class PolicyLearningJob : public RunJob {
+ public:
+  PolicyLearningJob(const Experiment& x, std::unique_ptr<Trainer> trainer, int64_t seed)
+      : x_(x), trainer_(std::move(trainer)), seed_(static_cast<uint64_t>(seed)) {}
+
+  Trainer& trainer() { return *trainer_; }
+  const EvalRecord& record() const { return record_; }
+
+  int64_t progress() const override { return trainer_->interactions(); }
+  bool finished() const override { return trainer_->interactions() >= x_.total_interactions; }
+  void advance(ScalarWriter& log) override {
+    trainer_->train_until(trainer_->interactions() + 1, log);
+    note_.clear();
+  }
+  bool evaluation_due() const override {
+    const int64_t i = trainer_->interactions();
+    return i >= record_.next_eval || (i >= x_.total_interactions && record_.last_eval_step < i);
+  }
+  bool evaluate(ScalarWriter& log, const RunClock& clock) override;
+  std::string progress_note() const override { return note_; }
+  std::string description() const override { return trainer_->description(); }
+  std::string finish_note() const override {
+    return "eval " + (record_.last_eval.contains("mean") ? record_.last_eval["mean"].dump() : "-");
+  }
+  void save(CheckpointWriter& ck) override {
+    trainer_->save(ck);
+    record_.save(ck);
+  }
+  void load(CheckpointReader& ck) override {
+    trainer_->load(ck);
+    record_.load(ck, trainer_->interactions());
+  }
+
+ private:
+  const Experiment& x_;
+  std::unique_ptr<Trainer> trainer_;
+  uint64_t seed_;
+  EvalRecord record_;
+  std::string note_;
+};
+
+// One evaluation: test episodes in every view. Its rows are written
+// together at the end, so a stop in the middle leaves none of them (and
+// the resumed run evaluates again).
+bool PolicyLearningJob::evaluate(ScalarWriter& log, const RunClock& clock) {
+  const int64_t step = trainer_->interactions();
+  const int nv = static_cast<int>(x_.env.view_names.size());
+  // Stochastic test policies draw from torch's generator: a stop in the
+  // middle puts it back, so the checkpoint holds the state the evaluation
+  // started from and the resumed run draws the same actions.
+  auto generator = at::detail::getDefaultCPUGenerator();
+  const torch::Tensor generator_state = generator.get_state();
+  std::vector<std::pair<std::string, double>> rows;
+  EvalRecord next = record_;
+  double sum = 0, success_sum = 0, success_min = 1;
+  int success_views = 0;
+  const std::vector<int64_t> counts = trainer_->view_interactions(nv);
+  const int64_t target_view = *std::min_element(counts.begin(), counts.end());
+  rows.push_back({"count/target_view_interactions", static_cast<double>(target_view)});
+  for (int v = 0; v < nv; ++v) {
+    // The same test episodes at every evaluation, so curves compare like with like.
+    const uint64_t eval_seed = derive_seed(seed_, RngStream::kEvalEnvs, static_cast<uint64_t>(v));
+    EvalResult r = mvrl::evaluate(trainer_->policy_for_view(v), x_.env, trainer_->eval_schedule(v), x_.eval.episodes,
+                                  eval_seed, x_.eval.num_envs, x_.eval.deterministic);
+    if (r.interrupted) {
+      generator.set_state(generator_state);
+      return false;
     }
-    rows.push_back({"eval/return/mean", sum / nv});
-    eval["mean"] = sum / nv;
-    if (success_views == nv) {
-      rows.push_back({"eval/success/mean", success_sum / nv});
-      success["mean"] = success_sum / nv;
+    const std::string& name = x_.env.view_names[static_cast<size_t>(v)];
+    rows.push_back({"eval/return/" + name, r.mean_return()});
+    rows.push_back({"count/view_interactions/" + name, static_cast<double>(counts[v])});
+    next.last_eval[name] = r.mean_return();
+    const bool view_ok = x_.solved_success > 0 ? !r.successes.empty() && r.success_rate() >= x_.solved_success
+                                               : x_.env_threshold != 0 && r.mean_return() >= x_.env_threshold;
+    if (view_ok && !next.view_solved.contains(name))
+      next.view_solved[name] = {{"interactions", step}, {"view_interactions", counts[v]}};
+    sum += r.mean_return();
+    // Goal-conditioned envs (parking) also report the test success rate.
+    if (!r.successes.empty()) {
+      rows.push_back({"eval/success/" + name, r.success_rate()});
+      next.last_success[name] = r.success_rate();
+      success_sum += r.success_rate();
+      success_min = std::min(success_min, r.success_rate());
+      ++success_views;
     }
-    for (const auto& [tag, value] : rows) log.write(step, tag, value);
-    last_eval = eval;
-    last_success = success;
-    view_solved = solved_views;
-    // The first evaluation at the env's "solved" return (CartPole-v0: 195).
-    // With "solved_success" (parking: 0.9), the first with that success rate in every view instead.
-    const bool solved = x.solved_success > 0 ? success_views == nv && success_min >= x.solved_success
-                                             : x.env_threshold != 0 && sum / nv >= x.env_threshold;
-    if (solved_at < 0 && solved) {
-      solved_at = step;
-      solved_target_view = target_view;
-      solved_wall = elapsed() + resumed_wall;
-    }
-    // Each step is evaluated once, however far a training iteration overshoots.
-    last_eval_step = step;
-    next_eval = (step / x.eval.every + 1) * x.eval.every;
-    progress.update(step, "eval " + std::to_string(sum / nv));
-    eval_seconds += elapsed() - e0;
-    return true;
-  };
-  auto eval_due = [&]() {
-    const int64_t i = trainer->interactions();
-    return i >= next_eval || (i >= x.total_interactions && last_eval_step < i);
-  };
-  // Train one iteration at a time; evaluate when due; checkpoint when due,
-  // after the evaluation of that step. A resumed run restarts exactly where
-  // its checkpoint was written, so nothing is repeated or skipped.
+  }
+  rows.push_back({"eval/return/mean", sum / nv});
+  next.last_eval["mean"] = sum / nv;
+  if (success_views == nv) {
+    rows.push_back({"eval/success/mean", success_sum / nv});
+    next.last_success["mean"] = success_sum / nv;
+  }
+  for (const auto& [tag, value] : rows) log.write(step, tag, value);
+  // The first evaluation at the env's "solved" return (CartPole-v0: 195).
+  // With "solved_success" (parking: 0.9), the first with that success rate in every view instead.
+  const bool solved = x_.solved_success > 0 ? success_views == nv && success_min >= x_.solved_success
+                                            : x_.env_threshold != 0 && sum / nv >= x_.env_threshold;
+  if (next.solved_at < 0 && solved) {
+    next.solved_at = step;
+    next.solved_target_view = target_view;
+    next.solved_wall = clock.seconds();
+  }
+  // Each step is evaluated once, however far a training iteration overshoots.
+  next.last_eval_step = step;
+  next.next_eval = (step / x_.eval.every + 1) * x_.eval.every;
+  record_ = std::move(next);
+  note_ = "eval " + std::to_string(sum / nv);
+  return true;
+}
+
+RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed, const std::string& dir,
+                   bool resume) {
+  // The run's own config: the experiment's (with every method's section
+  // resolved), narrowed to this method and seed.
+  json run_config = x.resolved;
+  run_config.erase("seeds");
+  run_config.erase("methods");
+  run_config["seed"] = seed;
+  run_config["method"] = method;
+  // The plot legend: the experiment's label names a one-method experiment; with several methods it names none of them.
+  if (!run_config.contains("label") || run_config["label"] == "" || x.methods.size() > 1) run_config["label"] = method;
+
+  RunLoopOptions options;
+  options.dir = dir;
+  options.resume = resume;
+  options.kind = "policy_learning";
+  options.config = run_config;
+  options.label = x.name + " " + method + " seed " + std::to_string(seed);
+  options.total = x.total_interactions;
+  options.checkpoint_every = x.checkpoint_every;
+  options.checkpoint_minutes = x.checkpoint_minutes;
+  PolicyLearningJob* job = nullptr;
+  RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
+    torch::manual_seed(static_cast<uint64_t>(seed));
+    ConfigReader section(x.method_sections.at(method), method);
+    auto built = std::make_unique<PolicyLearningJob>(
+        x, make_trainer(method, section, TrainerContext{x.env, static_cast<uint64_t>(seed), x.total_interactions}),
+        seed);
+    job = built.get();
+    return built;
+  });
+  const RunLoopResult result = loop.run();
+  Trainer& trainer = job->trainer();
+  const EvalRecord& record = job->record();
   RunOutcome out;
-  bool stopped = false;
-  try {
-    while (true) {
-      if (stop_requested()) {
-        stopped = true;
-        break;
-      }
-      if (eval_due()) {
-        if (!evaluate_all()) {
-          stopped = true;
-          break;
-        }
-      } else if (trainer->interactions() >= x.total_interactions) {
-        break;
-      } else {
-        trainer->train_until(trainer->interactions() + 1, log);
-        progress.update(trainer->interactions());
-      }
-      // (The last checkpoint comes after the loop, whatever the schedule says.)
-      if (!eval_due() && trainer->interactions() < x.total_interactions && schedule.due(trainer->interactions()))
-        checkpoint();
-    }
-  } catch (const NonFiniteLoss& e) {
-    // This seed stops here; its last good checkpoint stays for inspection,
-    // and the state now (mid-update) is not saved over it.
-    progress.finish("failed");
+  if (result.status == RunLoopResult::Status::kFailed) {
+    // This seed stops here; its last good checkpoint stays for inspection.
     std::fprintf(stderr, "%s seed %lld: %s (at %lld interactions; last checkpoint: %s)\n", method.c_str(),
-                 static_cast<long long>(seed), e.what(), static_cast<long long>(trainer->interactions()),
-                 last_checkpoint.empty() ? "none" : last_checkpoint.c_str());
+                 static_cast<long long>(seed), result.error.c_str(), static_cast<long long>(trainer.interactions()),
+                 result.last_checkpoint.empty() ? "none" : result.last_checkpoint.c_str());
     out.failed = true;
     out.summary = {{"method", method},
                    {"seed", seed},
                    {"status", "failed"},
-                   {"error", e.what()},
-                   {"failed_at_interactions", trainer->interactions()},
-                   {"last_checkpoint", last_checkpoint.empty() ? json(nullptr) : json(last_checkpoint)},
-                   {"final_eval_return", last_eval},
-                   {"final_eval_success", last_success}};
-    write_json_atomic(run.summary_file(), out.summary);
+                   {"error", result.error},
+                   {"failed_at_interactions", trainer.interactions()},
+                   {"last_checkpoint", result.last_checkpoint.empty() ? json(nullptr) : json(result.last_checkpoint)},
+                   {"final_eval_return", record.last_eval},
+                   {"final_eval_success", record.last_success}};
+    write_json_atomic(RunDir(dir).summary_file(), out.summary);
     return out;
   }
-  checkpoint();
-  progress.finish(stopped ? "stopped" : "eval " + (last_eval.contains("mean") ? last_eval["mean"].dump() : "-"));
-  out.stopped = stopped;
+  out.stopped = result.status == RunLoopResult::Status::kStopped;
+  const int nv = static_cast<int>(x.env.view_names.size());
   json robustness = nullptr;
-  if (!stopped && !x.robustness.p.empty()) {
+  if (!out.stopped && !x.robustness.p.empty()) {
     // Every view observed, one sensor failing; per-view agents act with the
     // failing view's agent (it has no other sensor to fall back on).
     robustness = {{"view", x.env.view_names[static_cast<size_t>(x.robustness.view)]},
@@ -343,7 +329,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
       sched.dropout_views = {x.robustness.view};
       sched.failure = x.robustness.failure;
       const uint64_t rs = derive_seed(static_cast<uint64_t>(seed), RngStream::kRobustnessEval);
-      EvalResult r = evaluate(trainer->policy_for_view(x.robustness.view), x.env, sched, x.robustness.episodes, rs,
+      EvalResult r = evaluate(trainer.policy_for_view(x.robustness.view), x.env, sched, x.robustness.episodes, rs,
                               x.eval.num_envs, x.eval.deterministic);
       if (r.interrupted) {  // stopped before the summary: the resumed run redoes this part
         out.stopped = true;
@@ -355,29 +341,29 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                  robustness["return"].dump().c_str());
   }
   // This session's training speed (rollouts + updates, evaluation excluded).
-  const int64_t start_interactions = resumed_from;
-  auto training_rate = [&](double seconds) {
-    return seconds > 0 ? static_cast<double>(trainer->interactions() - start_interactions) / seconds : 0.0;
-  };
+  const double training_seconds = loop.clock().session_seconds() - result.eval_seconds;
+  const double training_rate =
+      training_seconds > 0 ? static_cast<double>(trainer.interactions() - result.resumed_from) / training_seconds : 0.0;
+  const bool solved = record.solved_at >= 0;
   out.summary = {{"method", method},
                  {"seed", seed},
                  {"status", "done"},
-                 {"interactions", trainer->interactions()},
-                 {"wall_time_s", elapsed() + resumed_wall},
-                 {"final_eval_return", last_eval},
-                 {"final_eval_success", last_success},
+                 {"interactions", trainer.interactions()},
+                 {"wall_time_s", loop.clock().seconds()},
+                 {"final_eval_return", record.last_eval},
+                 {"final_eval_success", record.last_success},
                  {"reward_threshold", x.env_threshold},
-                 {"eval_time_s", eval_seconds},
-                 {"training_interactions_per_s", training_rate(elapsed() - eval_seconds)},
-                 {"timing", trainer->timing()},
-                 {"solved_at_interactions", solved_at >= 0 ? json(solved_at) : json(nullptr)},
+                 {"eval_time_s", result.eval_seconds},
+                 {"training_interactions_per_s", training_rate},
+                 {"timing", trainer.timing()},
+                 {"solved_at_interactions", solved ? json(record.solved_at) : json(nullptr)},
                  // The same in the fewest interactions any one view was observed in (the few-shot count).
-                 {"solved_at_target_view_interactions", solved_at >= 0 ? json(solved_target_view) : json(nullptr)},
-                 {"threshold_per_view", view_solved},
-                 {"view_interactions", trainer->view_interactions(nv)},
-                 {"solved_at_wall_time_s", solved_at >= 0 ? json(solved_wall) : json(nullptr)}};
+                 {"solved_at_target_view_interactions", solved ? json(record.solved_target_view) : json(nullptr)},
+                 {"threshold_per_view", record.view_solved},
+                 {"view_interactions", trainer.view_interactions(nv)},
+                 {"solved_at_wall_time_s", solved ? json(record.solved_wall) : json(nullptr)}};
   if (!robustness.is_null()) out.summary["robustness"] = robustness;
-  if (!out.stopped) write_json_atomic(run.summary_file(), out.summary);
+  if (!out.stopped) write_json_atomic(RunDir(dir).summary_file(), out.summary);
   return out;
 }
 

@@ -7,6 +7,7 @@ add_library(mvrl_core STATIC
   resume.cpp
   rng.cpp
   run_dir.cpp
+  run_loop.cpp
   runtime.cpp
   scalars.cpp
   signals.cpp

@@ -38,10 +38,10 @@ void Progress::update(int64_t done, const std::string& extra) {
   print(done, extra, false);
 }
 
-void Progress::finish(const std::string& extra) {
+void Progress::finish(const std::string& extra, bool complete) {
   if (finished_) return;
   finished_ = true;
-  print(last_done_ > total_ ? last_done_ : total_, extra, true);
+  print(!complete || last_done_ > total_ ? last_done_ : total_, extra, true);
 }
 
 void Progress::print(int64_t done, const std::string& extra, bool final) {

@@ -16,7 +16,8 @@ class Progress {
 
   // `done` is absolute; `extra` is appended to the line ("return 23.1").
   void update(int64_t done, const std::string& extra = "");
-  void finish(const std::string& extra = "");
+  // The final line; `complete` false (a stopped or failed run) shows where it got to, not the total.
+  void finish(const std::string& extra = "", bool complete = true);
 
   static std::string format_duration(double seconds);  // "1:02:03", "4:05"
 

@@ -34,6 +34,7 @@ add_executable(mvrl_tests
   test_pong_game.cpp
   test_pong_views.cpp
   test_rng.cpp
+  test_run_loop.cpp
   test_scalars.cpp
   test_vec_env.cpp
   test_views.cpp

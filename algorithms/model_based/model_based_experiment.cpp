@@ -1,6 +1,5 @@
 #include "algorithms/model_based/model_based_experiment.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -10,8 +9,9 @@
 
 #include "algorithms/evaluation.h"
 #include "algorithms/trainer.h"
-#include "core/progress.h"
+#include "core/errors.h"
 #include "core/run_dir.h"
+#include "core/run_loop.h"
 #include "core/runtime.h"
 #include "core/scalars.h"
 #include "core/signals.h"
@@ -76,77 +76,118 @@ Experiment read_experiment(const json& config) {
   return e;
 }
 
-// One method and seed: interactions at the first successful evaluation, or -1.
+// One method and seed: trained in chunks of eval.every interactions, each
+// followed by test episodes, until the first successful evaluation.
+class ModelBasedJob : public RunJob {
+ public:
+  ModelBasedJob(const Experiment& x, std::unique_ptr<Trainer> trainer, int64_t seed)
+      : x_(x), trainer_(std::move(trainer)), seed_(static_cast<uint64_t>(seed)) {}
+
+  Trainer& trainer() { return *trainer_; }
+  int64_t solved_at() const { return solved_at_; }
+  int64_t solved_rollouts() const { return solved_rollouts_; }
+  double last_return() const { return last_; }
+
+  int64_t progress() const override { return trainer_->interactions(); }
+  bool finished() const override { return solved_at_ >= 0 || trainer_->interactions() >= x_.max_interactions; }
+  void advance(ScalarWriter& log) override {
+    trainer_->train_until(std::min(trainer_->interactions() + x_.eval_every, x_.max_interactions), log);
+  }
+  bool evaluation_due() const override { return trainer_->interactions() > last_eval_step_; }
+  bool evaluate(ScalarWriter& log, const RunClock& clock) override;
+  std::string progress_note() const override { return "eval " + std::to_string(last_); }
+  std::string finish_note() const override {
+    return solved_at_ >= 0 ? "solved at " + std::to_string(solved_at_) : "not solved";
+  }
+  // These runs are short, and the GP and MLP baselines keep no checkpoints.
+  void save(CheckpointWriter&) override { throw std::logic_error("model-based runs keep no checkpoints"); }
+  void load(CheckpointReader&) override { throw std::logic_error("model-based runs keep no checkpoints"); }
+
+ private:
+  const Experiment& x_;
+  std::unique_ptr<Trainer> trainer_;
+  uint64_t seed_;
+  int64_t last_eval_step_ = 0, solved_at_ = -1, solved_rollouts_ = -1;
+  double last_ = 0;
+};
+
+bool ModelBasedJob::evaluate(ScalarWriter& log, const RunClock&) {
+  const int64_t step = trainer_->interactions();
+  std::vector<std::pair<std::string, double>> rows;
+  double sum = 0;
+  // A method that reads every view at once (eval_schedule "all": PILCO-aug,
+  // and the single-view baselines, which read their view from a full
+  // observation) sees the same thing in every view: tested once.
+  std::optional<double> all_views_return;
+  for (int64_t v : x_.eval_views) {
+    const int view = static_cast<int>(v);
+    const ViewSchedule schedule = trainer_->eval_schedule(view);
+    const bool sees_all = schedule.kind == ViewSchedule::Kind::All;
+    if (!sees_all || !all_views_return) {
+      // The same test episodes at every evaluation.
+      const EvalResult r = mvrl::evaluate(trainer_->policy_for_view(view), x_.env, schedule, x_.eval_episodes,
+                                          derive_seed(seed_, RngStream::kEvalEnvs, static_cast<uint64_t>(v)), 1);
+      if (r.interrupted) return false;
+      if (sees_all) all_views_return = r.mean_return();
+      rows.push_back({"eval/return/" + x_.env.view_names[static_cast<size_t>(v)], r.mean_return()});
+      sum += r.mean_return();
+    } else {
+      sum += *all_views_return;
+    }
+  }
+  last_ = sum / static_cast<double>(x_.eval_views.size());
+  rows.push_back({"eval/return/mean", last_});
+  if (trainer_->training_rollouts() >= 0)
+    rows.push_back({"train/rollouts", static_cast<double>(trainer_->training_rollouts())});
+  for (const auto& [tag, value] : rows) log.write(step, tag, value);
+  last_eval_step_ = step;
+  if (last_ >= x_.threshold) {
+    solved_at_ = step;
+    solved_rollouts_ = trainer_->training_rollouts();
+  }
+  return true;
+}
+
+// One method and seed: interactions at the first successful evaluation, or null.
 json run_one(const Experiment& x, const std::string& method, int64_t seed, const std::string& dir) {
-  RunDir run(dir);
-  torch::manual_seed(static_cast<uint64_t>(seed));
-  TrainerContext ctx{x.env, static_cast<uint64_t>(seed), x.max_interactions};
-  ConfigReader section(x.sections.at(method), method);
-  auto trainer = make_trainer(method, section, ctx);
   json run_config = x.resolved;
   run_config.erase("seeds");
   run_config.erase("methods");
   run_config["method"] = method;
   run_config["seed"] = seed;
-  run_config[method] = section.resolved();
-  write_json_atomic(run.config_file(), run_config);
-  ScalarWriter log(run.scalars_file());
-
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  Progress progress(x.name + " " + method + " seed " + std::to_string(seed), x.max_interactions, "steps");
-  int64_t solved_at = -1, solved_rollouts = -1;
-  double last = 0, eval_s = 0;
-  while (trainer->interactions() < x.max_interactions && !stop_requested()) {
-    trainer->train_until(std::min(trainer->interactions() + x.eval_every, x.max_interactions), log);
-    const double e0 = elapsed();
-    double sum = 0;
-    // A method that reads every view at once (eval_schedule "all": PILCO-aug,
-    // and the single-view baselines, which read their view from a full
-    // observation) sees the same thing in every view: tested once.
-    std::optional<double> all_views_return;
-    for (int64_t v : x.eval_views) {
-      const int view = static_cast<int>(v);
-      const ViewSchedule schedule = trainer->eval_schedule(view);
-      const bool sees_all = schedule.kind == ViewSchedule::Kind::All;
-      if (!sees_all || !all_views_return) {
-        // The same test episodes at every evaluation.
-        const EvalResult r = evaluate(trainer->policy_for_view(view), x.env, schedule, x.eval_episodes,
-                                      derive_seed(static_cast<uint64_t>(seed), RngStream::kEvalEnvs, v), 1);
-        if (sees_all) all_views_return = r.mean_return();
-        log.write(trainer->interactions(), "eval/return/" + x.env.view_names[static_cast<size_t>(v)],
-                  r.mean_return());
-        sum += r.mean_return();
-      } else {
-        sum += *all_views_return;
-      }
-    }
-    last = sum / static_cast<double>(x.eval_views.size());
-    log.write(trainer->interactions(), "eval/return/mean", last);
-    if (trainer->training_rollouts() >= 0)
-      log.write(trainer->interactions(), "train/rollouts", static_cast<double>(trainer->training_rollouts()));
-    eval_s += elapsed() - e0;
-    progress.update(trainer->interactions(), "eval " + std::to_string(last));
-    if (last >= x.threshold) {
-      solved_at = trainer->interactions();
-      solved_rollouts = trainer->training_rollouts();
-      break;
-    }
-  }
-  progress.finish(solved_at >= 0 ? "solved at " + std::to_string(solved_at) : "not solved");
+  RunLoopOptions options;
+  options.dir = dir;
+  options.kind = "model_based";
+  options.config = run_config;
+  options.label = x.name + " " + method + " seed " + std::to_string(seed);
+  options.total = x.max_interactions;
+  options.checkpoints = false;
+  ModelBasedJob* job = nullptr;
+  RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
+    torch::manual_seed(static_cast<uint64_t>(seed));
+    ConfigReader section(x.sections.at(method), method);
+    auto built = std::make_unique<ModelBasedJob>(
+        x, make_trainer(method, section, TrainerContext{x.env, static_cast<uint64_t>(seed), x.max_interactions}), seed);
+    job = built.get();
+    return built;
+  });
+  const RunLoopResult result = loop.run();
+  if (result.status == RunLoopResult::Status::kFailed) throw NonFiniteLoss(method + " seed " + std::to_string(seed) + ": " + result.error);
+  Trainer& trainer = job->trainer();
+  const bool solved = job->solved_at() >= 0;
   json summary = {{"method", method},
                   {"seed", seed},
-                  {"interactions", trainer->interactions()},
-                  {"solved_at_interactions", solved_at >= 0 ? json(solved_at) : json(nullptr)},
+                  {"interactions", trainer.interactions()},
+                  {"solved_at_interactions", solved ? json(job->solved_at()) : json(nullptr)},
                   // The second count: training rollouts until success x the rollout cap (40).
-                  {"solved_at_rollouts", solved_at >= 0 && solved_rollouts >= 0 ? json(solved_rollouts) : json(nullptr)},
-                  {"rollouts", trainer->training_rollouts()},
-                  {"last_eval_return", last},
+                  {"solved_at_rollouts", solved && job->solved_rollouts() >= 0 ? json(job->solved_rollouts()) : json(nullptr)},
+                  {"rollouts", trainer.training_rollouts()},
+                  {"last_eval_return", job->last_return()},
                   {"threshold", x.threshold},
-                  {"wall_time_s", elapsed()},
-                  {"eval_time_s", eval_s},
-                  {"timing", trainer->timing()}};
-  if (!stop_requested()) write_json_atomic(run.summary_file(), summary);
+                  {"wall_time_s", loop.clock().seconds()},
+                  {"eval_time_s", result.eval_seconds},
+                  {"timing", trainer.timing()}};
+  if (result.status == RunLoopResult::Status::kDone) write_json_atomic(RunDir(dir).summary_file(), summary);
   return summary;
 }
 

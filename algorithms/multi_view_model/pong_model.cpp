@@ -20,6 +20,7 @@
 #include "core/progress.h"
 #include "core/resume.h"
 #include "core/run_dir.h"
+#include "core/run_loop.h"
 #include "core/scalars.h"
 #include "core/signals.h"
 #include "envs/pong/collect.h"
@@ -302,10 +303,97 @@ json pair_analysis(const Config& x, MultiViewModel& model, const std::vector<std
   return out;
 }
 
+// One view pair's model, trained one iteration at a time and validated on
+// held-out sequences every eval.every iterations (and before the first).
+class PairJob : public RunJob {
+ public:
+  PairJob(const Config& x, std::unique_ptr<MultiViewLearner> learner, pong::SequenceLoader& loader,
+          const MultiViewBatch& val, std::vector<std::string> views, uint64_t data_seed)
+      : x_(x), learner_(std::move(learner)), loader_(loader), val_(val), views_(std::move(views)),
+        pair_(learner_->pair_name(1)), data_rng_(data_seed) {}
+
+  MultiViewLearner& learner() { return *learner_; }
+  const json& last_validation() const { return last_val_; }
+
+  int64_t progress() const override { return learner_->iterations(); }
+  bool finished() const override { return learner_->iterations() >= x_.iterations; }
+  void advance(ScalarWriter& log) override {
+    const MultiViewSource source = [&](int64_t b, int64_t l) {
+      return to_batch(loader_.sample(static_cast<int>(b), static_cast<int>(l), data_rng_));
+    };
+    const auto stats = learner_->iteration(source);
+    const int64_t it = learner_->iterations();
+    for (const auto& [k, v] : stats) log.write(it, k, v);
+    log.write(it, "pair/L_p", stats.at("L_p/" + views_[0]) + stats.at("L_p/" + views_[1]));
+    log.write(it, "pair/L_r", stats.at("L_r/" + views_[0]) + stats.at("L_r/" + views_[1]));
+    last_rec_ = stats.at("L_r/" + views_[1]);
+    last_pred_ = stats.at("L_p/" + views_[1]);
+  }
+  bool evaluation_due() const override {
+    const int64_t it = learner_->iterations();
+    return it > last_eval_ && (it % x_.eval.every == 0 || it == x_.iterations);
+  }
+  bool evaluate(ScalarWriter& log, const RunClock& clock) override;
+  std::string progress_note() const override {
+    char extra[160];
+    std::snprintf(extra, sizeof extra, "L_r %.1f L_p %.2f L_t %.1f", last_rec_, last_pred_,
+                  last_val_.value("L_t/" + pair_, 0.0));
+    return extra;
+  }
+  void save(CheckpointWriter& ck) override {
+    learner_->save(ck);
+    ck.add_string("data_rng", data_rng_.state());
+    ck.add_counter("last_eval_iteration", last_eval_);
+    ck.add_json("last_validation", last_val_);
+  }
+  void load(CheckpointReader& ck) override {
+    learner_->load(ck);
+    data_rng_.set_state(ck.string("data_rng"));
+    // Older checkpoints were written after the evaluation due at their iteration, if any.
+    last_eval_ = ck.has("counter.last_eval_iteration") ? ck.counter("last_eval_iteration") : learner_->iterations();
+    if (ck.has("json.last_validation")) last_val_ = ck.json_value("last_validation");
+  }
+
+ private:
+  const Config& x_;
+  std::unique_ptr<MultiViewLearner> learner_;
+  pong::SequenceLoader& loader_;
+  const MultiViewBatch& val_;
+  std::vector<std::string> views_;
+  std::string pair_;
+  Rng data_rng_;
+  int64_t last_eval_ = -1;
+  json last_val_ = json::object();
+  double last_rec_ = 0, last_pred_ = 0;
+};
+
+bool PairJob::evaluate(ScalarWriter& log, const RunClock&) {
+  const auto stats = learner_->validate(val_);
+  const int64_t it = learner_->iterations();
+  for (const auto& [k, v] : stats) log.write(it, k, v);
+  log.write(it, "pair/L_t", stats.at("L_t/" + pair_));
+  log.write(it, "pair/L_pt", stats.at("L_pt/" + pair_));
+  const auto dev = learner_->model()->parameters().front().device();
+  const auto o0 = flatten_sequences(val_.frames[0]).to(dev), o1 = flatten_sequences(val_.frames[1]).to(dev);
+  auto& m = learner_->model();
+  m->eval();
+  const auto gap = to_doubles(mean_abs_mean_gap(m->view_model(0), o0, m->view_model(1), o1));
+  const auto lv0 = to_doubles(mean_log_variance(m->view_model(0), o0));
+  const auto lv1 = to_doubles(mean_log_variance(m->view_model(1), o1));
+  m->train();
+  for (int64_t d = 0; d < x_.latent_dim; ++d) {
+    log.write(it, dim_tag("mu_gap/", d), gap[static_cast<size_t>(d)]);
+    log.write(it, dim_tag("logvar/" + views_[0] + "/", d), lv0[static_cast<size_t>(d)]);
+    log.write(it, dim_tag("logvar/" + views_[1] + "/", d), lv1[static_cast<size_t>(d)]);
+  }
+  last_val_ = stats;
+  last_eval_ = it;
+  return true;
+}
+
 PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr<const pong::DatasetReader> train,
                     std::shared_ptr<const pong::DatasetReader> validation, const std::string& dir, bool resume) {
   const std::vector<std::string> views{"original", partner};
-  RunDir run(dir);
   json run_config = x.resolved;
   run_config.erase("partners");
   run_config["partner"] = partner;
@@ -315,106 +403,42 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   const uint64_t stream = static_cast<uint64_t>(
       std::find(pong::paper_view_names().begin(), pong::paper_view_names().end(), partner) -
       pong::paper_view_names().begin());
-  Rng data_rng(derive_seed(x.seed, RngStream::kPongPairData, stream));
   Rng val_rng(derive_seed(x.seed, RngStream::kPongValidation));  // the same held-out sequences for every pair
   const MultiViewBatch val = to_batch(val_loader.sample(static_cast<int>(x.eval.batch), static_cast<int>(x.eval.length), val_rng));
 
-  std::unique_ptr<MultiViewLearner> learner_ptr;
-  auto build = [&] {
+  RunLoopOptions options;
+  options.dir = dir;
+  options.resume = resume;
+  options.kind = "pong_model";
+  options.config = run_config;
+  options.label = x.name + " " + symbol(views[0]) + "-" + symbol(partner);
+  options.total = x.iterations;
+  options.unit = "iterations";
+  options.checkpoint_every = x.checkpoint_every;
+  options.checkpoint_minutes = x.checkpoint_minutes;
+  PairJob* job = nullptr;
+  RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
     torch::manual_seed(derive_seed(x.seed, RngStream::kPongPairModel, stream));
-    learner_ptr = std::make_unique<MultiViewLearner>(make_model(x, 2, train->num_actions(), loader), x.learner, views);
-  };
-  build();
-  std::unique_ptr<CheckpointReader> loaded;
-  const std::string latest = !resume ? "" : resume_from_newest(run.checkpoints_dir(), [&](const std::string& file, int attempt) {
-    if (attempt > 0) build();
-    auto ck = std::make_unique<CheckpointReader>(file, "pong_model");
-    learner_ptr->load(*ck);
-    data_rng.set_state(ck->string("data_rng"));
-    ck->restore_torch_rng();
-    loaded = std::move(ck);
+    auto learner = std::make_unique<MultiViewLearner>(make_model(x, 2, train->num_actions(), loader), x.learner, views);
+    auto built = std::make_unique<PairJob>(x, std::move(learner), loader, val, views,
+                                           derive_seed(x.seed, RngStream::kPongPairData, stream));
+    job = built.get();
+    return built;
   });
-  MultiViewLearner& learner = *learner_ptr;
-  if (loaded) {
-    restore_scalars_position(*loaded, run.scalars_file(), learner.iterations());
-    loaded.reset();
-    std::fprintf(stderr, "resuming %s from %s (iteration %lld)\n", dir.c_str(), latest.c_str(),
-                 static_cast<long long>(learner.iterations()));
-  } else {
-    write_json_atomic(run.config_file(), run_config);
-  }
-  ScalarWriter log(run.scalars_file(), /*append=*/!latest.empty());
-  const MultiViewSource source = [&](int64_t b, int64_t l) {
-    return to_batch(loader.sample(static_cast<int>(b), static_cast<int>(l), data_rng));
-  };
-  const std::string pair = learner.pair_name(1);
-  auto checkpoint = [&] {
-    CheckpointWriter ck("pong_model");
-    learner.save(ck);
-    ck.add_string("data_rng", data_rng.state());
-    ck.add_torch_rng();
-    add_scalars_position(ck, log);
-    ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(learner.iterations()) + ".pt");
-    keep_last_checkpoints(run.checkpoints_dir(), 2);
-  };
-  json last_val = json::object();
-  auto evaluate = [&] {
-    const auto stats = learner.validate(val);
-    const int64_t it = learner.iterations();
-    for (const auto& [k, v] : stats) log.write(it, k, v);
-    log.write(it, "pair/L_t", stats.at("L_t/" + pair));
-    log.write(it, "pair/L_pt", stats.at("L_pt/" + pair));
-    const auto dev = learner.model()->parameters().front().device();
-    const auto o0 = flatten_sequences(val.frames[0]).to(dev), o1 = flatten_sequences(val.frames[1]).to(dev);
-    auto& m = learner.model();
-    m->eval();
-    const auto gap = to_doubles(mean_abs_mean_gap(m->view_model(0), o0, m->view_model(1), o1));
-    const auto lv0 = to_doubles(mean_log_variance(m->view_model(0), o0));
-    const auto lv1 = to_doubles(mean_log_variance(m->view_model(1), o1));
-    m->train();
-    for (int64_t d = 0; d < x.latent_dim; ++d) {
-      log.write(it, dim_tag("mu_gap/", d), gap[static_cast<size_t>(d)]);
-      log.write(it, dim_tag("logvar/" + views[0] + "/", d), lv0[static_cast<size_t>(d)]);
-      log.write(it, dim_tag("logvar/" + views[1] + "/", d), lv1[static_cast<size_t>(d)]);
-    }
-    last_val = stats;
-  };
-
-  const auto t0 = std::chrono::steady_clock::now();
-  Progress progress(x.name + " " + pair, x.iterations, "iterations");
-  if (learner.iterations() == 0) evaluate();
-  CheckpointSchedule schedule(x.checkpoint_every, x.checkpoint_minutes, learner.iterations());
-  bool stopped = false;
-  while (learner.iterations() < x.iterations) {
-    if (stop_requested()) {
-      stopped = true;
-      break;
-    }
-    const auto stats = learner.iteration(source);
-    const int64_t it = learner.iterations();
-    for (const auto& [k, v] : stats) log.write(it, k, v);
-    log.write(it, "pair/L_p", stats.at("L_p/" + views[0]) + stats.at("L_p/" + views[1]));
-    log.write(it, "pair/L_r", stats.at("L_r/" + views[0]) + stats.at("L_r/" + views[1]));
-    if (it % x.eval.every == 0 || it == x.iterations) evaluate();
-    char extra[160];
-    std::snprintf(extra, sizeof extra, "L_r %.1f L_p %.2f L_t %.1f", stats.at("L_r/" + views[1]),
-                  stats.at("L_p/" + views[1]), last_val.value("L_t/" + pair, 0.0));
-    progress.update(it, extra);
-    if (it < x.iterations && schedule.due(it)) {
-      checkpoint();
-      schedule.written(it);
-    }
-  }
-  checkpoint();
-  progress.finish(stopped ? "stopped" : "done");
+  const RunLoopResult result = loop.run();
+  if (result.status == RunLoopResult::Status::kFailed)
+    throw NonFiniteLoss(dir + ": " + result.error + " (last checkpoint: " +
+                        (result.last_checkpoint.empty() ? "none" : result.last_checkpoint) + ")");
   PairResult out;
-  out.stopped = stopped;
-  if (stopped) return out;
+  out.stopped = result.status == RunLoopResult::Status::kStopped;
+  if (out.stopped) return out;
+  const RunDir run(dir);
+  MultiViewLearner& learner = job->learner();
   pair_pictures(x, learner.model(), views, val, run);
-  out.summary = {{"pair", pair},
+  out.summary = {{"pair", learner.pair_name(1)},
                  {"iterations", learner.iterations()},
-                 {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
-                 {"final_validation", last_val},
+                 {"wall_time_s", loop.clock().seconds()},
+                 {"final_validation", job->last_validation()},
                  {"analysis", pair_analysis(x, learner.model(), views, val, run)}};
   write_json_atomic(run.summary_file(), out.summary);
   return out;

@@ -1,6 +1,5 @@
 #include "algorithms/multi_view_model/world_models.h"
 
-#include <chrono>
 #include <cstdio>
 
 #include "algorithms/gradient_step.h"
@@ -9,11 +8,9 @@
 #include "core/checkpoint.h"
 #include "core/device.h"
 #include "core/plot.h"
-#include "core/progress.h"
-#include "core/resume.h"
 #include "core/run_dir.h"
+#include "core/run_loop.h"
 #include "core/scalars.h"
-#include "core/signals.h"
 #include "envs/pong/sequence_loader.h"
 #include "envs/views/pong_views.h"
 #include "models/mdn_rnn.h"
@@ -40,122 +37,149 @@ WorldModelsOptions read_world_models_options(ConfigReader& c) {
   return o;
 }
 
-WorldModelsResult run_world_models(const WorldModelsOptions& o, std::shared_ptr<const pong::DatasetReader> train,
-                                   std::shared_ptr<const pong::DatasetReader> validation, int64_t eval_batch,
-                                   int64_t eval_length, uint64_t seed, int64_t latent_dim, double logvar_threshold,
-                                   const std::string& dir, bool resume) {
-  RunDir run(dir);
-  const auto dev = runtime_device();
-  // Non-corresponding sampling: pooling needs no pairs, and it is what a
-  // World Models agent fed several views would see.
-  pong::SequenceLoader loader(train, o.views, /*corresponding=*/false);
-  pong::SequenceLoader val_loader(validation, o.views, /*corresponding=*/true);
-  torch::manual_seed(derive_seed(seed, RngStream::kWorldModelsTorch));
-  Rng rng(derive_seed(seed, RngStream::kWorldModelsData)), val_rng(derive_seed(seed, RngStream::kPongValidation));
-  const auto val = val_loader.sample(static_cast<int>(eval_batch), static_cast<int>(eval_length), val_rng);
+namespace {
 
-  // A one-view multi-view model is exactly one conv VAE (its memory unused),
-  // so the VAE's loss is the multi-view model's L_r.
-  MultiViewModel vae(MultiViewModelOptions({ViewSpec::image_view(1)}, train->num_actions(), true).latent_dim(latent_dim));
-  vae->to(dev);
-  auto vae_params = vae->views->parameters();
-  torch::optim::Adam vae_adam(vae_params, torch::optim::AdamOptions(o.vae_lr));
-  MdnRnn rnn(MdnRnnOptions(latent_dim, train->num_actions()).hidden(o.rnn_hidden).mixtures(o.mixtures));
-  rnn->to(dev);
-  torch::optim::RMSprop rnn_opt(rnn->parameters(), torch::optim::RMSpropOptions(o.rnn_lr));
-  MultiViewLossOptions loss_options;
-  loss_options.free_bits_per_dim = o.free_bits_per_dim;
+template <class Module>
+Module on_device(Module m, const torch::Device& device) {
+  m->to(device);
+  return m;
+}
 
-  int64_t vae_done = 0, rnn_done = 0;
-  // Every piece of state a load sets is set by each attempt, so a failed
-  // newest checkpoint leaves nothing behind for the older one.
-  std::unique_ptr<CheckpointReader> loaded;
-  const std::string latest = !resume ? "" : resume_from_newest(run.checkpoints_dir(), [&](const std::string& file, int) {
-    auto ck = std::make_unique<CheckpointReader>(file, "world_models");
-    ck->load_module("vae", *vae);
-    ck->load_module("rnn", *rnn);
-    ck->load_optimizer("vae_adam", vae_adam);
-    ck->load_optimizer("rnn_rmsprop", rnn_opt);
-    vae_done = ck->counter("vae_updates");
-    rnn_done = ck->counter("rnn_updates");
-    rng.set_state(ck->string("data_rng"));
-    ck->restore_torch_rng();
-    loaded = std::move(ck);
-  });
-  if (loaded) {
-    restore_scalars_position(*loaded, run.scalars_file(), vae_done + rnn_done);
-    loaded.reset();
+// The VAE's updates, then the MDN-RNN's, one per iteration.
+class WorldModelsJob : public RunJob {
+ public:
+  WorldModelsJob(const WorldModelsOptions& o, pong::SequenceLoader& loader, int64_t latent_dim, int64_t actions,
+                 uint64_t seed)
+      : o_(o), loader_(loader), latent_dim_(latent_dim), dev_(runtime_device()),
+        // A one-view multi-view model is exactly one conv VAE (its memory
+        // unused), so the VAE's loss is the multi-view model's L_r.
+        vae_(on_device(MultiViewModel(MultiViewModelOptions({ViewSpec::image_view(1)}, actions, true).latent_dim(latent_dim)),
+                       dev_)),
+        vae_params_(vae_->views->parameters()),
+        vae_adam_(vae_params_, torch::optim::AdamOptions(o.vae_lr)),
+        rnn_(on_device(MdnRnn(MdnRnnOptions(latent_dim, actions).hidden(o.rnn_hidden).mixtures(o.mixtures)), dev_)),
+        rnn_opt_(rnn_->parameters(), torch::optim::RMSpropOptions(o.rnn_lr)),
+        rng_(derive_seed(seed, RngStream::kWorldModelsData)) {
+    loss_options_.free_bits_per_dim = o.free_bits_per_dim;
   }
-  ScalarWriter log(run.scalars_file(), /*append=*/!latest.empty());
-  auto checkpoint = [&] {
-    CheckpointWriter ck("world_models");
-    ck.add_module("vae", *vae);
-    ck.add_module("rnn", *rnn);
-    ck.add_optimizer("vae_adam", vae_adam);
-    ck.add_optimizer("rnn_rmsprop", rnn_opt);
-    ck.add_counter("vae_updates", vae_done);
-    ck.add_counter("rnn_updates", rnn_done);
-    ck.add_string("data_rng", rng.state());
-    ck.add_torch_rng();
-    add_scalars_position(ck, log);
-    ck.save(run.checkpoints_dir() + "/ckpt_" + std::to_string(vae_done + rnn_done) + ".pt");
-    keep_last_checkpoints(run.checkpoints_dir(), 2);
-  };
-  const auto t0 = std::chrono::steady_clock::now();
-  const int64_t total = o.vae_updates + o.rnn_updates;
-  Progress progress("world models baseline", total, "updates");
-  CheckpointSchedule schedule(o.checkpoint_every, o.checkpoint_minutes, vae_done + rnn_done);
-  WorldModelsResult out;
-  auto maybe_checkpoint = [&] {
-    if (vae_done + rnn_done < total && schedule.due(vae_done + rnn_done)) {
-      checkpoint();
-      schedule.written(vae_done + rnn_done);
+
+  MultiViewModel& vae() { return vae_; }
+  int64_t vae_updates() const { return vae_done_; }
+  int64_t rnn_updates() const { return rnn_done_; }
+
+  int64_t progress() const override { return vae_done_ + rnn_done_; }
+  bool finished() const override { return vae_done_ >= o_.vae_updates && rnn_done_ >= o_.rnn_updates; }
+  void advance(ScalarWriter& log) override {
+    if (vae_done_ < o_.vae_updates) {
+      vae_update(log);
+    } else {
+      rnn_update(log);
     }
-  };
-  while (vae_done < o.vae_updates) {
-    if (stop_requested()) {
-      out.stopped = true;
-      break;
-    }
-    const auto b = loader.sample(static_cast<int>(o.vae_batch), static_cast<int>(o.vae_length), rng);
+  }
+  std::string progress_note() const override { return note_; }
+  void save(CheckpointWriter& ck) override {
+    ck.add_module("vae", *vae_);
+    ck.add_module("rnn", *rnn_);
+    ck.add_optimizer("vae_adam", vae_adam_);
+    ck.add_optimizer("rnn_rmsprop", rnn_opt_);
+    ck.add_counter("vae_updates", vae_done_);
+    ck.add_counter("rnn_updates", rnn_done_);
+    ck.add_string("data_rng", rng_.state());
+  }
+  void load(CheckpointReader& ck) override {
+    ck.load_module("vae", *vae_);
+    ck.load_module("rnn", *rnn_);
+    ck.load_optimizer("vae_adam", vae_adam_);
+    ck.load_optimizer("rnn_rmsprop", rnn_opt_);
+    vae_done_ = ck.counter("vae_updates");
+    rnn_done_ = ck.counter("rnn_updates");
+    rng_.set_state(ck.string("data_rng"));
+  }
+
+ private:
+  void vae_update(ScalarWriter& log) {
+    const auto b = loader_.sample(static_cast<int>(o_.vae_batch), static_cast<int>(o_.vae_length), rng_);
     std::vector<torch::Tensor> pooled;
     for (const auto& f : b.frames) pooled.push_back(flatten_sequences(f));
-    const auto r = reconstruction_loss(*vae, 0, torch::cat(pooled, 0).to(dev), loss_options);
-    gradient_step(vae_adam, r.total, vae_params, GradientClip{});
-    ++vae_done;
-    log.write(vae_done, "wm/L_r", r.total.item<double>());
-    log.write(vae_done, "wm/L_r_kl", r.kl.item<double>());
-    progress.update(vae_done, "L_r " + std::to_string(r.total.item<double>()));
-    maybe_checkpoint();
+    const auto r = reconstruction_loss(*vae_, 0, torch::cat(pooled, 0).to(dev_), loss_options_);
+    gradient_step(vae_adam_, r.total, vae_params_, GradientClip{});
+    ++vae_done_;
+    log.write(vae_done_, "wm/L_r", r.total.item<double>());
+    log.write(vae_done_, "wm/L_r_kl", r.kl.item<double>());
+    note_ = "L_r " + std::to_string(r.total.item<double>());
   }
-  while (!out.stopped && rnn_done < o.rnn_updates) {
-    if (stop_requested()) {
-      out.stopped = true;
-      break;
-    }
-    const auto b = loader.sample(static_cast<int>(o.rnn_batch), static_cast<int>(o.rnn_length), rng);
+  void rnn_update(ScalarWriter& log) {
+    const auto b = loader_.sample(static_cast<int>(o_.rnn_batch), static_cast<int>(o_.rnn_length), rng_);
     std::vector<torch::Tensor> zs, actions;
     {
       torch::NoGradGuard no_grad;
       for (size_t v = 0; v < b.frames.size(); ++v) {
         const auto& f = b.frames[v];
-        zs.push_back(reparameterise(vae->encode(0, flatten_sequences(f).to(dev))).view({f.size(0), f.size(1), latent_dim}));
-        actions.push_back(b.actions[v].to(dev));
+        zs.push_back(reparameterise(vae_->encode(0, flatten_sequences(f).to(dev_))).view({f.size(0), f.size(1), latent_dim_}));
+        actions.push_back(b.actions[v].to(dev_));
       }
     }
     const auto z = torch::cat(zs, 0), a = torch::cat(actions, 0);
     const int64_t len = z.size(1) - 1;
-    const auto nll = MdnRnnImpl::nll(rnn->forward(z.narrow(1, 0, len), a), z.narrow(1, 1, len));
-    gradient_step(rnn_opt, nll, rnn->parameters(), GradientClip{1.0, 0.0});
-    ++rnn_done;
-    log.write(vae_done + rnn_done, "wm/mdn_nll", nll.item<double>());
-    progress.update(vae_done + rnn_done, "MDN NLL " + std::to_string(nll.item<double>()));
-    maybe_checkpoint();
+    const auto nll = MdnRnnImpl::nll(rnn_->forward(z.narrow(1, 0, len), a), z.narrow(1, 1, len));
+    gradient_step(rnn_opt_, nll, rnn_->parameters(), GradientClip{1.0, 0.0});
+    ++rnn_done_;
+    log.write(vae_done_ + rnn_done_, "wm/mdn_nll", nll.item<double>());
+    note_ = "MDN NLL " + std::to_string(nll.item<double>());
   }
-  checkpoint();
-  progress.finish(out.stopped ? "stopped" : "done");
-  if (out.stopped) return out;
 
+  const WorldModelsOptions& o_;
+  pong::SequenceLoader& loader_;
+  int64_t latent_dim_;
+  torch::Device dev_;
+  MultiViewModel vae_;
+  std::vector<torch::Tensor> vae_params_;
+  torch::optim::Adam vae_adam_;
+  MdnRnn rnn_;
+  torch::optim::RMSprop rnn_opt_;
+  Rng rng_;
+  MultiViewLossOptions loss_options_;
+  int64_t vae_done_ = 0, rnn_done_ = 0;
+  std::string note_;
+};
+
+}  // namespace
+
+WorldModelsResult run_world_models(const WorldModelsOptions& o, std::shared_ptr<const pong::DatasetReader> train,
+                                   std::shared_ptr<const pong::DatasetReader> validation, int64_t eval_batch,
+                                   int64_t eval_length, uint64_t seed, int64_t latent_dim, double logvar_threshold,
+                                   const std::string& dir, bool resume) {
+  const RunDir run(dir);
+  const auto dev = runtime_device();
+  // Non-corresponding sampling: pooling needs no pairs, and it is what a
+  // World Models agent fed several views would see.
+  pong::SequenceLoader loader(train, o.views, /*corresponding=*/false);
+  pong::SequenceLoader val_loader(validation, o.views, /*corresponding=*/true);
+  Rng val_rng(derive_seed(seed, RngStream::kPongValidation));
+  const auto val = val_loader.sample(static_cast<int>(eval_batch), static_cast<int>(eval_length), val_rng);
+
+  RunLoopOptions options;
+  options.dir = dir;
+  options.resume = resume;
+  options.kind = "world_models";
+  options.label = "world models baseline";
+  options.total = o.vae_updates + o.rnn_updates;
+  options.unit = "updates";
+  options.checkpoint_every = o.checkpoint_every;
+  options.checkpoint_minutes = o.checkpoint_minutes;
+  WorldModelsJob* job = nullptr;
+  RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
+    torch::manual_seed(derive_seed(seed, RngStream::kWorldModelsTorch));
+    auto built = std::make_unique<WorldModelsJob>(o, loader, latent_dim, train->num_actions(), seed);
+    job = built.get();
+    return built;
+  });
+  const RunLoopResult result = loop.run();
+  if (result.status == RunLoopResult::Status::kFailed) throw NonFiniteLoss(dir + ": " + result.error);
+  WorldModelsResult out;
+  out.stopped = result.status == RunLoopResult::Status::kStopped;
+  if (out.stopped) return out;
+  MultiViewModel& vae = job->vae();
   vae->eval();
   json per_view = json::object();
   std::vector<torch::Tensor> lvs;
@@ -187,9 +211,9 @@ WorldModelsResult run_world_models(const WorldModelsOptions& o, std::shared_ptr<
   }
   plot_panels({panel}, run.sub("plots/figure4c.png"), "", 1);
   out.summary = {{"views", o.views},
-                 {"vae_updates", vae_done},
-                 {"rnn_updates", rnn_done},
-                 {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
+                 {"vae_updates", job->vae_updates()},
+                 {"rnn_updates", job->rnn_updates()},
+                 {"wall_time_s", loop.clock().seconds()},
                  {"threshold", logvar_threshold},
                  {"per_view", per_view},
                  {"both", intersect(k0, k1)},

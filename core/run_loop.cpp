@@ -1,0 +1,109 @@
+#include "core/run_loop.h"
+
+#include <cstdio>
+
+#include "core/checkpoint.h"
+#include "core/errors.h"
+#include "core/progress.h"
+#include "core/resume.h"
+#include "core/run_dir.h"
+#include "core/scalars.h"
+#include "core/signals.h"
+
+namespace mvrl {
+
+RunLoop::RunLoop(RunLoopOptions options, std::function<std::unique_ptr<RunJob>()> make)
+    : options_(std::move(options)), make_(std::move(make)) {}
+
+RunLoop::~RunLoop() = default;
+
+void RunLoop::checkpoint() {
+  const RunDir run(options_.dir);
+  CheckpointWriter ck(options_.kind);
+  job_->save(ck);
+  ck.add_json("wall_time", clock_.seconds());
+  ck.add_torch_rng();
+  add_scalars_position(ck, *log_);
+  last_checkpoint_ = run.checkpoints_dir() + "/ckpt_" + std::to_string(job_->progress()) + ".pt";
+  ck.save(last_checkpoint_);
+  keep_last_checkpoints(run.checkpoints_dir(), options_.keep_checkpoints);
+}
+
+RunLoopResult RunLoop::run() {
+  const RunDir run(options_.dir);
+  RunLoopResult out;
+  job_ = make_();
+  std::unique_ptr<CheckpointReader> loaded;
+  double wall_before = 0;
+  const std::string latest =
+      !options_.resume ? "" : resume_from_newest(run.checkpoints_dir(), [&](const std::string& file, int attempt) {
+        if (attempt > 0) job_ = make_();  // a failed load may have left the job half-restored
+        auto ck = std::make_unique<CheckpointReader>(file, options_.kind);
+        job_->load(*ck);
+        wall_before = ck->has("json.wall_time") ? ck->json_value("wall_time").get<double>() : 0.0;
+        ck->restore_torch_rng();
+        loaded = std::move(ck);
+      });
+  if (loaded) {
+    restore_scalars_position(*loaded, run.scalars_file(), job_->progress());
+    loaded.reset();
+    clock_.set_before(wall_before);
+    last_checkpoint_ = latest;
+    std::fprintf(stderr, "resuming %s from %s (%lld %s)\n", options_.dir.c_str(), latest.c_str(),
+                 static_cast<long long>(job_->progress()), options_.unit.c_str());
+  } else if (!options_.config.is_null() && (!options_.resume || !path_exists(run.config_file()))) {
+    write_json_atomic(run.config_file(), options_.config);
+  }
+  log_ = std::make_unique<ScalarWriter>(run.scalars_file(), /*append=*/!latest.empty());
+  out.resumed_from = job_->progress();
+  const std::string about = job_->description();
+  if (!about.empty()) std::fprintf(stderr, "%s: %s\n", options_.label.c_str(), about.c_str());
+
+  Progress progress(options_.label, options_.total, options_.unit);
+  CheckpointSchedule schedule(options_.checkpoint_every, options_.checkpoint_minutes, job_->progress());
+  bool stopped = false;
+  // Evaluate when due, else train one iteration; checkpoint when due, after
+  // the evaluation of that step. A resumed run restarts exactly where its
+  // checkpoint was written, so nothing is repeated or skipped.
+  try {
+    while (true) {
+      if (stop_requested()) {
+        stopped = true;
+        break;
+      }
+      if (job_->evaluation_due()) {
+        const double e0 = clock_.session_seconds();
+        const bool complete = job_->evaluate(*log_, clock_);
+        out.eval_seconds += clock_.session_seconds() - e0;
+        if (!complete) {
+          stopped = true;
+          break;
+        }
+      } else if (job_->finished()) {
+        break;
+      } else {
+        job_->advance(*log_);
+      }
+      progress.update(job_->progress(), job_->progress_note());
+      // (The last checkpoint comes after the loop, whatever the schedule says.)
+      if (options_.checkpoints && !job_->evaluation_due() && !job_->finished() && schedule.due(job_->progress())) {
+        checkpoint();
+        schedule.written(job_->progress());
+      }
+    }
+  } catch (const NonFiniteLoss& e) {
+    // The state now is mid-update: it is not saved over the last good checkpoint.
+    progress.finish("failed", /*complete=*/false);
+    out.status = RunLoopResult::Status::kFailed;
+    out.error = e.what();
+    out.last_checkpoint = last_checkpoint_;
+    return out;
+  }
+  if (options_.checkpoints) checkpoint();
+  progress.finish(stopped ? "stopped" : job_->finish_note(), /*complete=*/!stopped);
+  out.status = stopped ? RunLoopResult::Status::kStopped : RunLoopResult::Status::kDone;
+  out.last_checkpoint = last_checkpoint_;
+  return out;
+}
+
+}  // namespace mvrl

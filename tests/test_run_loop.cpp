@@ -1,0 +1,185 @@
+// The run loop every experiment shares (core/run_loop.h), driven by a toy
+// job: its state is a sum of torch draws, so a resume that lost torch's
+// generator, the job's state or the scalars position shows up in the log.
+#include <catch2/catch.hpp>
+
+#include <fstream>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "core/checkpoint.h"
+#include "core/errors.h"
+#include "core/resume.h"
+#include "core/run_loop.h"
+#include "core/scalars.h"
+#include "core/signals.h"
+#include "test_helpers.h"
+
+using namespace mvrl;
+
+namespace {
+
+struct ToyPlan {
+  int64_t total = 12;
+  int64_t eval_every = 3;
+  int64_t stop_in_advance_at = -1;     // request a stop after this many units
+  int64_t interrupt_eval_at = -1;      // the evaluation at this step is interrupted once
+  int64_t non_finite_at = -1;          // advance() throws NonFiniteLoss on reaching this
+};
+
+class ToyJob : public RunJob {
+ public:
+  explicit ToyJob(ToyPlan& plan) : plan_(plan) {}
+  int64_t progress() const override { return done_; }
+  bool finished() const override { return done_ >= plan_.total; }
+  void advance(ScalarWriter& log) override {
+    if (done_ + 1 == plan_.non_finite_at) throw NonFiniteLoss("loss is nan");
+    sum_ += torch::rand({1}).item<double>();
+    ++done_;
+    log.write(done_, "train/sum", sum_);
+    if (done_ == plan_.stop_in_advance_at) request_stop();
+  }
+  bool evaluation_due() const override { return done_ > last_eval_ && done_ % plan_.eval_every == 0; }
+  bool evaluate(ScalarWriter& log, const RunClock&) override {
+    if (done_ == plan_.interrupt_eval_at) {
+      plan_.interrupt_eval_at = -1;
+      request_stop();
+      return false;
+    }
+    log.write(done_, "eval/sum", sum_);
+    last_eval_ = done_;
+    return true;
+  }
+  void save(CheckpointWriter& ck) override {
+    ck.add_counter("done", done_);
+    ck.add_counter("last_eval", last_eval_);
+    ck.add_json("sum", sum_);
+  }
+  void load(CheckpointReader& ck) override {
+    done_ = ck.counter("done");
+    last_eval_ = ck.counter("last_eval");
+    sum_ = ck.json_value("sum").get<double>();
+  }
+  double sum() const { return sum_; }
+
+ private:
+  ToyPlan& plan_;
+  int64_t done_ = 0, last_eval_ = 0;
+  double sum_ = 0;
+};
+
+struct ToyRun {
+  RunLoopResult result;
+  double sum = 0;
+  int builds = 0;
+};
+
+ToyRun run_toy(const std::string& dir, bool resume, ToyPlan& plan, int64_t checkpoint_every = 0) {
+  RunLoopOptions o;
+  o.dir = dir;
+  o.resume = resume;
+  o.kind = "toy";
+  o.config = {{"toy", true}};
+  o.label = "toy";
+  o.total = plan.total;
+  o.checkpoint_every = checkpoint_every;
+  o.checkpoint_minutes = 0;
+  ToyRun out;
+  ToyJob* job = nullptr;
+  RunLoop loop(o, [&]() -> std::unique_ptr<RunJob> {
+    ++out.builds;
+    torch::manual_seed(5);
+    auto j = std::make_unique<ToyJob>(plan);
+    job = j.get();
+    return j;
+  });
+  out.result = loop.run();
+  out.sum = job->sum();
+  clear_stop_request();
+  return out;
+}
+
+// The log without its wall-clock column, one "step tag value" per row.
+std::vector<std::string> rows(const std::string& dir) {
+  std::vector<std::string> out;
+  char value[32];
+  for (const auto& r : read_scalars(dir + "/scalars.csv")) {
+    std::snprintf(value, sizeof value, "%.17g", r.value);
+    out.push_back(std::to_string(r.step) + " " + r.tag + " " + value);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("run loop: a run stopped mid-way and resumed equals an uninterrupted one", "[run_loop]") {
+  ToyPlan plain;
+  const std::string a = mvrl_test::temp_dir("loop_plain");
+  const ToyRun whole = run_toy(a, false, plain);
+  REQUIRE(whole.result.status == RunLoopResult::Status::kDone);
+
+  ToyPlan stopping;
+  stopping.stop_in_advance_at = 5;  // between evaluations, away from any checkpoint boundary
+  const std::string b = mvrl_test::temp_dir("loop_stopped");
+  const ToyRun first = run_toy(b, false, stopping, /*checkpoint_every=*/2);
+  REQUIRE(first.result.status == RunLoopResult::Status::kStopped);
+  REQUIRE(list_checkpoints(b + "/checkpoints").back().first == 5);  // the stop writes one
+  REQUIRE(rows(b).size() < rows(a).size());
+  stopping.stop_in_advance_at = -1;
+  const ToyRun second = run_toy(b, true, stopping, 2);
+  REQUIRE(second.result.status == RunLoopResult::Status::kDone);
+  REQUIRE(second.result.resumed_from == 5);
+  REQUIRE(rows(b) == rows(a));
+  REQUIRE(second.sum == whole.sum);
+  REQUIRE(list_checkpoints(b + "/checkpoints").size() == 2);  // rotation keeps the newest two
+}
+
+TEST_CASE("run loop: an interrupted evaluation writes no rows and is done once on resume", "[run_loop]") {
+  ToyPlan plain;
+  const std::string a = mvrl_test::temp_dir("loop_eval_plain");
+  run_toy(a, false, plain);
+  ToyPlan plan;
+  plan.interrupt_eval_at = 6;
+  const std::string b = mvrl_test::temp_dir("loop_eval_stopped");
+  const ToyRun first = run_toy(b, false, plan);
+  REQUIRE(first.result.status == RunLoopResult::Status::kStopped);
+  for (const auto& row : rows(b)) REQUIRE(row.rfind("6 eval/sum ", 0) == std::string::npos);
+  run_toy(b, true, plan);
+  REQUIRE(rows(b) == rows(a));
+}
+
+TEST_CASE("run loop: a non-finite loss fails the run and keeps the last good checkpoint", "[run_loop]") {
+  ToyPlan plan;
+  plan.non_finite_at = 8;
+  const std::string dir = mvrl_test::temp_dir("loop_nan");
+  const ToyRun r = run_toy(dir, false, plan, /*checkpoint_every=*/2);
+  REQUIRE(r.result.status == RunLoopResult::Status::kFailed);
+  REQUIRE(r.result.error == "loss is nan");
+  REQUIRE(list_checkpoints(dir + "/checkpoints").back().first == 6);
+  REQUIRE(r.result.last_checkpoint == dir + "/checkpoints/ckpt_6.pt");
+}
+
+TEST_CASE("run loop: a corrupt newest checkpoint falls back to the older one and rebuilds the job", "[run_loop]") {
+  ToyPlan plain;
+  const std::string a = mvrl_test::temp_dir("loop_fallback_plain");
+  run_toy(a, false, plain);
+  ToyPlan plan;
+  plan.stop_in_advance_at = 7;
+  const std::string b = mvrl_test::temp_dir("loop_fallback");
+  run_toy(b, false, plan, 2);  // checkpoints 6 and 7 remain
+  const auto cks = list_checkpoints(b + "/checkpoints");
+  REQUIRE(cks.size() == 2);
+  REQUIRE(cks.back().first == 7);
+  {
+    std::ofstream bad(cks.back().second, std::ios::trunc);
+    bad << "not a checkpoint";
+  }
+  plan.stop_in_advance_at = -1;
+  const ToyRun resumed = run_toy(b, true, plan, 2);
+  REQUIRE(resumed.builds == 2);
+  REQUIRE(resumed.result.resumed_from == 6);
+  REQUIRE(rows(b) == rows(a));
+}
