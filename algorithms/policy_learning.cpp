@@ -35,7 +35,7 @@ struct EvalConfig {
 struct RobustnessConfig {
   int view = 0;
   std::vector<double> p;  // empty: not run
-  std::string failure = "zeros";
+  SensorFailure failure = SensorFailure::kZeros;
   int episodes = 10;
 };
 
@@ -90,7 +90,7 @@ Experiment read_experiment(const json& config) {
     const double nv = static_cast<double>(e.env.view_names.size());
     e.robustness.view = static_cast<int>(rb.integer("view", 0, Range::closed(0, nv - 1)));
     e.robustness.p = rb.numbers("p", {0.0, 0.25, 0.5, 0.75, 1.0}, Range::closed(0, 1));
-    e.robustness.failure = rb.string("failure", std::string("zeros"), {"zeros", "noise"});
+    e.robustness.failure = rb.choice("failure", e.robustness.failure, sensor_failure_names());
     e.robustness.episodes = static_cast<int>(rb.integer("episodes", 10, Range::closed(1, 100000)));
     rb.finish();
   }
@@ -322,7 +322,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
     // Every view observed, one sensor failing; per-view agents act with the
     // failing view's agent (it has no other sensor to fall back on).
     robustness = {{"view", x.env.view_names[static_cast<size_t>(x.robustness.view)]},
-                  {"failure", x.robustness.failure}, {"p", x.robustness.p}, {"return", json::array()}};
+                  {"failure", choice_name(x.robustness.failure, sensor_failure_names())}, {"p", x.robustness.p}, {"return", json::array()}};
     for (double p : x.robustness.p) {
       ViewSchedule sched = ViewSchedule::all();
       sched.dropout = p;

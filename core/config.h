@@ -12,6 +12,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -43,6 +44,27 @@ struct Range {
   std::string describe() const;  // "in (0, 1]", "" for any
 };
 
+// The name of `value` in a choice table (ConfigReader::choice); throws
+// std::invalid_argument for a value the table lacks.
+template <class E>
+const std::string& choice_name(E value, const std::vector<std::pair<std::string, E>>& names) {
+  for (const auto& [name, v] : names)
+    if (v == value) return name;
+  throw std::invalid_argument("a value with no name in its choice table");
+}
+
+// The value named `name` in a choice table; throws std::invalid_argument
+// listing the names (for options that come from code, not a config).
+template <class E>
+E parse_choice(const std::string& what, const std::string& name, const std::vector<std::pair<std::string, E>>& names) {
+  std::string known;
+  for (const auto& [n, v] : names) {
+    if (n == name) return v;
+    known += (known.empty() ? "" : ", ") + n;
+  }
+  throw std::invalid_argument("unknown " + what + " \"" + name + "\" (" + known + ")");
+}
+
 class ConfigReader {
  public:
   // `path` is the JSON path of `node` ("" for the root).
@@ -69,6 +91,22 @@ class ConfigReader {
                                    const std::vector<std::string>& choices = {});
   std::vector<int64_t> integers(const std::string& key, const std::vector<int64_t>& def,
                                 Range r = Range::any());
+  // One of a fixed set of names, returned as its value (an enum): the
+  // option is parsed once here, never compared as a string where it is used.
+  // `names` lists the accepted names in the order errors list them.
+  template <class E>
+  E choice(const std::string& key, E def, const std::vector<std::pair<std::string, E>>& names) {
+    std::vector<std::string> keys;
+    std::string def_name;
+    for (const auto& [name, value] : names) {
+      keys.push_back(name);
+      if (value == def && def_name.empty()) def_name = name;
+    }
+    const std::string picked = string(key, def_name, keys);
+    for (const auto& [name, value] : names)
+      if (name == picked) return value;
+    fail(key, "no value for \"" + picked + "\"");
+  }
 
   // Nested objects. A child writes its resolved values straight into this
   // reader's resolved tree; whoever parses the child calls its finish().

@@ -29,8 +29,6 @@ void MultiViewEnv::set_schedule(const ViewSchedule& s) {
     throw std::invalid_argument("view schedule: dropout must be in [0, 1]");
   for (int v : s.dropout_views)
     if (v < 0 || v >= n) throw std::invalid_argument("view schedule: dropout view " + std::to_string(v) + " does not exist");
-  if (s.failure != "zeros" && s.failure != "noise")
-    throw std::invalid_argument("view schedule: failure must be \"zeros\" or \"noise\"");
   schedule_ = s;
 }
 
@@ -114,7 +112,7 @@ MultiViewObs MultiViewEnv::observe(const Vec& base) {
     if (scheduled && !failed) {
       o.views[j] = std::move(x);
       o.present[j] = 1;
-    } else if (scheduled && schedule_.failure == "noise") {
+    } else if (scheduled && schedule_.failure == SensorFailure::kNoise) {
       Vec z(sz);
       for (auto& e : z) e = static_cast<float>(schedule_.failure_noise_std * schedule_rng_.normal());
       o.views[j] = std::move(z);

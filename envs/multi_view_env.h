@@ -8,6 +8,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "envs/env.h"
@@ -15,13 +16,21 @@
 
 namespace mvrl {
 
+// What a failed sensor returns: zeros, or Gaussian noise of failure_noise_std.
+enum class SensorFailure { kZeros, kNoise };
+inline const std::vector<std::pair<std::string, SensorFailure>>& sensor_failure_names() {
+  static const std::vector<std::pair<std::string, SensorFailure>> names{{"zeros", SensorFailure::kZeros},
+                                                                         {"noise", SensorFailure::kNoise}};
+  return names;
+}
+
 struct ViewSchedule {
   enum class Kind { All, Fixed, RoundRobin, Random };
   Kind kind = Kind::All;
   int fixed_view = 0;           // Kind::Fixed
   double dropout = 0.0;         // per step, per view: probability the sensor fails
   std::vector<int> dropout_views;  // which views may fail (empty = all)
-  std::string failure = "zeros";   // what a failed sensor returns: "zeros" or "noise"
+  SensorFailure failure = SensorFailure::kZeros;
   double failure_noise_std = 1.0;
 
   static ViewSchedule all() { return {}; }

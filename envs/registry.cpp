@@ -20,39 +20,39 @@ Registry<EnvFactory>& registry() {
       {"cartpole",
        [](ConfigReader& o) -> std::unique_ptr<Env> {
          CartpoleOptions c;
-         c.version = o.string("version", std::string("v0"), {"v0", "v1"});
-         c.max_episode_steps = o.integer("max_episode_steps", 0, Range::at_least(0));
+         c.version = o.string("version", c.version, {"v0", "v1"});
+         c.max_episode_steps = o.integer("max_episode_steps", c.max_episode_steps, Range::at_least(0));
          return std::make_unique<Cartpole>(c);
        }},
       {"pendulum",
        [](ConfigReader& o) -> std::unique_ptr<Env> {
          PendulumOptions p;
-         p.gravity = o.number("gravity", 10.0, Range::positive());
-         p.max_episode_steps = o.integer("max_episode_steps", 200, Range::at_least(1));
+         p.gravity = o.number("gravity", p.gravity, Range::positive());
+         p.max_episode_steps = o.integer("max_episode_steps", p.max_episode_steps, Range::at_least(1));
          return std::make_unique<Pendulum>(p);
        }},
       {"pong",
        [](ConfigReader& o) -> std::unique_ptr<Env> {
          PongOptions p;
-         p.obs = o.string("obs", std::string("raw"), {"raw", "preprocessed"});
-         p.frame_skip = static_cast<int>(o.integer("frame_skip", 4, Range::closed(1, 16)));
-         p.sticky_action_prob = o.number("sticky_action_prob", 0.0, Range::closed(0, 1));
-         p.noop_max = static_cast<int>(o.integer("noop_max", 3, Range::closed(0, 30)));
-         p.frame_cap = o.integer("frame_cap", 108000, Range::at_least(0));
-         p.max_episode_steps = o.integer("max_episode_steps", 0, Range::at_least(0));
-         p.game.points_to_win = static_cast<int>(o.integer("points_to_win", 21, Range::closed(1, 99)));
-         p.game.cpu_speed = o.number("cpu_speed", 2.0, Range::at_least(0));
-         p.game.cpu_rest_every = static_cast<int>(o.integer("cpu_rest_every", 8, Range::at_least(0)));
+         p.obs = o.choice("obs", p.obs, pong_obs_names());
+         p.frame_skip = static_cast<int>(o.integer("frame_skip", p.frame_skip, Range::closed(1, 16)));
+         p.sticky_action_prob = o.number("sticky_action_prob", p.sticky_action_prob, Range::closed(0, 1));
+         p.noop_max = static_cast<int>(o.integer("noop_max", p.noop_max, Range::closed(0, 30)));
+         p.frame_cap = o.integer("frame_cap", p.frame_cap, Range::at_least(0));
+         p.max_episode_steps = o.integer("max_episode_steps", p.max_episode_steps, Range::at_least(0));
+         p.game.points_to_win = static_cast<int>(o.integer("points_to_win", p.game.points_to_win, Range::closed(1, 99)));
+         p.game.cpu_speed = o.number("cpu_speed", p.game.cpu_speed, Range::at_least(0));
+         p.game.cpu_rest_every = static_cast<int>(o.integer("cpu_rest_every", p.game.cpu_rest_every, Range::at_least(0)));
          return std::make_unique<PongEnv>(p);
        }},
       {"parking",
        [](ConfigReader& o) -> std::unique_ptr<Env> {
          ParkingOptions p;
-         p.layout = o.string("layout", std::string("current"), {"current", "2019"});
-         p.max_episode_steps = o.integer("max_episode_steps", 0, Range::at_least(0));
+         p.layout = o.string("layout", p.layout, {"current", "2019"});
+         p.max_episode_steps = o.integer("max_episode_steps", p.max_episode_steps, Range::at_least(0));
          // Absent: the layout's rule (current: never the start spot; 2019: any spot).
          if (o.has("goal_from_all_spots")) p.goal_from_all_spots = o.boolean("goal_from_all_spots", false);
-         p.collision_reward = o.number("collision_reward", -5.0);
+         p.collision_reward = o.number("collision_reward", p.collision_reward);
          // Absent: the layout's own motion equations (current: today's; 2019: highway-env's of 2019).
          if (o.has("dynamics")) p.dynamics = o.string("dynamics", std::string("current"), {"current", "2019"});
          return std::make_unique<ParkingEnv>(p);
@@ -60,7 +60,7 @@ Registry<EnvFactory>& registry() {
       {"hopper",
        [](ConfigReader& o) -> std::unique_ptr<Env> {
          HopperOptions h;
-         h.max_episode_steps = o.integer("max_episode_steps", 1000, Range::at_least(0));
+         h.max_episode_steps = o.integer("max_episode_steps", h.max_episode_steps, Range::at_least(0));
          const auto q = o.numbers("init_joints", {});
          if (!q.empty() && q.size() != 3) o.fail("init_joints", "expected 3 joint angles (thigh, leg, foot)");
          if (q.size() == 3) h.init_joints = std::array<double, 3>{q[0], q[1], q[2]};
@@ -69,8 +69,8 @@ Registry<EnvFactory>& registry() {
       {"racecar",
        [](ConfigReader& o) -> std::unique_ptr<Env> {
          RacecarOptions r;
-         r.discrete = o.boolean("discrete", false);
-         r.max_episode_steps = o.integer("max_episode_steps", 1000, Range::at_least(0));
+         r.discrete = o.boolean("discrete", r.discrete);
+         r.max_episode_steps = o.integer("max_episode_steps", r.max_episode_steps, Range::at_least(0));
          const auto b = o.numbers("ball", {});
          if (!b.empty() && b.size() != 2) o.fail("ball", "expected the ball's world (x, y)");
          if (b.size() == 2) r.ball = std::array<double, 2>{b[0], b[1]};
@@ -99,16 +99,16 @@ std::unique_ptr<Env> make_env(const std::string& name, const json& options) {
 
 ViewSchedule read_schedule(ConfigReader& c, int num_views) {
   ViewSchedule s;
-  const std::string mode = c.string("mode", std::string("all"), {"all", "fixed", "round_robin", "random"});
-  s.kind = mode == "all"           ? ViewSchedule::Kind::All
-           : mode == "fixed"       ? ViewSchedule::Kind::Fixed
-           : mode == "round_robin" ? ViewSchedule::Kind::RoundRobin
-                                   : ViewSchedule::Kind::Random;
+  s.kind = c.choice("mode", ViewSchedule::Kind::All,
+                    {{"all", ViewSchedule::Kind::All},
+                     {"fixed", ViewSchedule::Kind::Fixed},
+                     {"round_robin", ViewSchedule::Kind::RoundRobin},
+                     {"random", ViewSchedule::Kind::Random}});
   s.fixed_view = static_cast<int>(c.integer("view", 0, Range::closed(0, num_views - 1)));
   s.dropout = c.number("dropout", 0.0, Range::closed(0, 1));
   for (auto v : c.integers("dropout_views", {}, Range::closed(0, num_views - 1)))
     s.dropout_views.push_back(static_cast<int>(v));
-  s.failure = c.string("failure", std::string("zeros"), {"zeros", "noise"});
+  s.failure = c.choice("failure", s.failure, sensor_failure_names());
   s.failure_noise_std = c.number("failure_noise_std", 1.0, Range::at_least(0));
   c.finish();
   return s;

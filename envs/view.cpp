@@ -145,12 +145,12 @@ namespace {
 
 NormalizeView::Options read_normalize(ConfigReader& c) {
   NormalizeView::Options o;
-  o.mode = c.string("mode", "fixed", {"fixed", "running"}) == "running" ? NormalizeView::Mode::kRunning
-                                                                         : NormalizeView::Mode::kFixed;
-  const std::string stats = c.string("stats", "pooled", {"pooled", "random", "policy"});
-  o.stats = stats == "random"   ? NormalizeView::Stats::kRandom
-            : stats == "policy" ? NormalizeView::Stats::kPolicy
-                                : NormalizeView::Stats::kPooled;
+  o.mode = c.choice("mode", NormalizeView::Mode::kFixed,
+                    {{"fixed", NormalizeView::Mode::kFixed}, {"running", NormalizeView::Mode::kRunning}});
+  o.stats = c.choice("stats", NormalizeView::Stats::kPooled,
+                     {{"pooled", NormalizeView::Stats::kPooled},
+                      {"random", NormalizeView::Stats::kRandom},
+                      {"policy", NormalizeView::Stats::kPolicy}});
   auto to_vec = [](const std::vector<double>& v) { return Vec(v.begin(), v.end()); };
   o.mean = to_vec(c.numbers("mean", {}));
   o.std = to_vec(c.numbers("std", {}, Range::positive()));

@@ -35,7 +35,7 @@ struct ActorCriticOptions {
   TORCH_ARG(int64_t, action_dim);  // number of actions (discrete) or dimensions (box)
   TORCH_ARG(bool, discrete);
   TORCH_ARG(std::vector<int64_t>, hidden) = std::vector<int64_t>{64, 64};
-  TORCH_ARG(std::string, activation) = "tanh";
+  TORCH_ARG(Activation, activation) = Activation::kTanh;
   TORCH_ARG(bool, shared_trunk) = false;
   TORCH_ARG(bool, recurrent) = false;
   TORCH_ARG(int64_t, lstm_hidden) = 64;

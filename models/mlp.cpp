@@ -5,18 +5,14 @@
 
 namespace mvrl {
 
-torch::Tensor activate(const torch::Tensor& x, const std::string& a) {
-  if (a == "tanh") return torch::tanh(x);
-  if (a == "relu") return torch::relu(x);
-  if (a == "elu") return torch::elu(x);
-  if (a == "identity") return x;
-  throw std::invalid_argument("unknown activation \"" + a + "\" (tanh, relu, elu, identity)");
-}
-
-double activation_gain(const std::string& a) {
-  if (a == "relu" || a == "elu") return std::sqrt(2.0);
-  if (a == "tanh") return 5.0 / 3.0;
-  return 1.0;
+torch::Tensor activate(const torch::Tensor& x, Activation a) {
+  switch (a) {
+    case Activation::kTanh: return torch::tanh(x);
+    case Activation::kRelu: return torch::relu(x);
+    case Activation::kElu: return torch::elu(x);
+    case Activation::kIdentity: return x;
+  }
+  throw std::invalid_argument("activate: not an Activation");
 }
 
 void init_linear(torch::nn::Linear& layer, double gain) {
@@ -28,7 +24,6 @@ void init_linear(torch::nn::Linear& layer, double gain) {
 MlpImpl::MlpImpl(MlpOptions o) : options(std::move(o)) { reset(); }
 
 void MlpImpl::reset() {
-  activate(torch::zeros({1}), options.activation());  // validates the name
   layers = register_module("layers", torch::nn::ModuleList());
   int64_t in = options.in();
   for (int64_t h : options.hidden()) {

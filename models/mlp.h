@@ -8,12 +8,11 @@
 
 #include <torch/torch.h>
 
+#include "models/activation.h"
+
 namespace mvrl {
 
-// "tanh", "relu", "elu", "identity".
-torch::Tensor activate(const torch::Tensor& x, const std::string& activation);
-// The orthogonal-init gain that keeps activations' scale through `activation`.
-double activation_gain(const std::string& activation);
+torch::Tensor activate(const torch::Tensor& x, Activation activation);
 // Orthogonal weight with `gain`, zero bias.
 void init_linear(torch::nn::Linear& layer, double gain);
 
@@ -23,7 +22,7 @@ struct MlpOptions {
   TORCH_ARG(int64_t, in);
   TORCH_ARG(std::vector<int64_t>, hidden);
   TORCH_ARG(int64_t, out);  // 0: no output layer (a trunk ending in its last hidden layer)
-  TORCH_ARG(std::string, activation) = "tanh";
+  TORCH_ARG(Activation, activation) = Activation::kTanh;
   TORCH_ARG(bool, activate_output) = false;
   TORCH_ARG(bool, orthogonal_init) = true;
   TORCH_ARG(double, output_gain) = 1.0;

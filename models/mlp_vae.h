@@ -19,7 +19,7 @@ struct MlpVAEOptions {
   TORCH_ARG(int64_t, latent_dim) = 32;  // K
   // Encoder widths; the decoder mirrors them.
   TORCH_ARG(std::vector<int64_t>, hidden) = std::vector<int64_t>{64, 64};
-  TORCH_ARG(std::string, activation) = "relu";
+  TORCH_ARG(Activation, activation) = Activation::kRelu;
 };
 
 class MlpVAEImpl : public torch::nn::Cloneable<MlpVAEImpl>, public ViewModel {

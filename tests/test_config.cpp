@@ -164,3 +164,25 @@ TEST_CASE("config: a run name is a plain directory name", "[config]") {
     MVRL_REQUIRE_THROWS_CONTAINING(name(bad), "name: expected a directory name");
   }
 }
+
+TEST_CASE("config: a choice is read into its enum once, and its name is what the resolved config records", "[config]") {
+  enum class Colour { kRed, kGreen };
+  const std::vector<std::pair<std::string, Colour>> names{{"red", Colour::kRed}, {"green", Colour::kGreen}};
+  {
+    ConfigReader c(json{{"colour", "green"}});
+    REQUIRE(c.choice("colour", Colour::kRed, names) == Colour::kGreen);
+    REQUIRE(c.resolved()["colour"] == "green");
+  }
+  {
+    ConfigReader c(json::object());
+    REQUIRE(c.choice("colour", Colour::kGreen, names) == Colour::kGreen);  // the default, recorded by name
+    REQUIRE(c.resolved()["colour"] == "green");
+  }
+  ConfigReader bad(json{{"env", {{"colour", "blue"}}}});
+  auto env = bad.object("env");
+  MVRL_REQUIRE_THROWS_CONTAINING(env.choice("colour", Colour::kRed, names),
+                                 "env.colour: expected one of \"red\", \"green\", got \"blue\"");
+  REQUIRE(mvrl::choice_name(Colour::kGreen, names) == "green");
+  REQUIRE(mvrl::parse_choice("colour", "red", names) == Colour::kRed);
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::parse_choice("colour", "blue", names), "unknown colour \"blue\" (red, green)");
+}

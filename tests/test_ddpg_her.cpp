@@ -115,7 +115,7 @@ TEST_CASE("ddpg-her: HER relabelling: rewards from compute_reward, future goals 
   REQUIRE(buf.size() == 15);
   for (const std::string strategy : {"future", "final", "episode"}) {
     INFO(strategy);
-    const HerBatch b = buf.sample(4000, strategy, 4, env);
+    const HerBatch b = buf.sample(4000, parse_choice("strategy", strategy, her_strategy_names()), 4, env);
     REQUIRE(b.reward.allclose(env.compute_reward(b.achieved_next, b.goal)));
     const double relabelled = b.relabelled.to(torch::kFloat32).mean().item<double>();
     REQUIRE(relabelled == Approx(0.8).margin(0.03));  // 1 - 1 / (1 + k)
@@ -139,7 +139,7 @@ TEST_CASE("ddpg-her: HER relabelling: rewards from compute_reward, future goals 
     REQUIRE(same.any().item<bool>());
     REQUIRE((b.reward.masked_select(same) == 0).all().item<bool>());
   }
-  const HerBatch none = buf.sample(100, "none", 4, env);
+  const HerBatch none = buf.sample(100, HerStrategy::kNone, 4, env);
   REQUIRE_FALSE(none.relabelled.any().item<bool>());
 }
 
@@ -150,7 +150,7 @@ TEST_CASE("ddpg-her: the ring buffer drops the oldest transitions and keeps epis
   for (int e = 0; e < 3; ++e) buf.store_episode(episode(e, 4));
   REQUIRE(buf.size() == 10);
   REQUIRE(buf.stored_total() == 12);
-  const HerBatch b = buf.sample(2000, "future", 4, env);
+  const HerBatch b = buf.sample(2000, HerStrategy::kFuture, 4, env);
   REQUIRE(b.index.min().item<int64_t>() >= 2);
   const auto src = b.goal_source.masked_select(b.relabelled);
   const auto idx = b.index.masked_select(b.relabelled);
@@ -241,7 +241,7 @@ TEST_CASE("ddpg-her: with a replay encoding the buffer keeps raw rows and each s
   REQUIRE(encoded == std::vector<int64_t>{8, 8});
   // The rows sampled from the buffer are what the env gave, whatever the encoder does.
   PointGoalEnv env;
-  const HerBatch b = agent.buffer().sample(16, "none", 0, env);
+  const HerBatch b = agent.buffer().sample(16, HerStrategy::kNone, 0, env);
   REQUIRE(b.obs.size(1) == 2);
   REQUIRE(b.obs.abs().max().item<float>() <= 1.0f);
 }

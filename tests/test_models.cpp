@@ -33,14 +33,13 @@ TEST_CASE("models: Gaussian log-probability, entropy and KL match closed forms",
 }
 
 TEST_CASE("models: MLP shapes and orthogonal init", "[models]") {
-  Mlp m(MlpOptions(5, {32, 16}, 3).activation("relu").output_gain(0.01));
+  Mlp m(MlpOptions(5, {32, 16}, 3).activation(Activation::kRelu).output_gain(0.01));
   REQUIRE(m->forward(torch::randn({7, 5})).sizes() == torch::IntArrayRef({7, 3}));
   REQUIRE(m->out_features() == 3);
   const auto w = m->layers->ptr<torch::nn::LinearImpl>(0)->weight;  // [32, 5]: orthonormal columns * sqrt(2)
   REQUIRE(torch::allclose(w.t().mm(w), 2.0 * torch::eye(5), 1e-4, 1e-4));
   Mlp trunk(MlpOptions(5, {8}, 0));
   REQUIRE(trunk->forward(torch::randn({2, 5})).sizes() == torch::IntArrayRef({2, 8}));
-  REQUIRE_THROWS(Mlp(MlpOptions(5, {8}, 1).activation("swish")));
   auto copy = std::dynamic_pointer_cast<MlpImpl>(m->clone());
   REQUIRE(torch::equal(copy->layers->ptr<torch::nn::LinearImpl>(0)->weight, w));
 }

@@ -337,6 +337,6 @@ TEST_CASE("mv-mb: imagined rollouts feed back the means or sample as in the pape
   const torch::Tensor sd = o_draw.std(0);
   REQUIRE(sd.min().item<double>() > 0.9 * LatentModelOptions{}.decoder_std);
   REQUIRE(sd.max().item<double>() < 1.1 * LatentModelOptions{}.decoder_std);
-  REQUIRE(imagination_from_name("sample") == Imagination::sample);
-  REQUIRE_THROWS_WITH(imagination_from_name("samples"), Catch::Contains("samples"));
+  REQUIRE(parse_choice("imagination", "sample", imagination_names()) == Imagination::sample);
+  REQUIRE_THROWS_WITH(parse_choice("imagination", "samples", imagination_names()), Catch::Contains("samples"));
 }

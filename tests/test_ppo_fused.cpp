@@ -37,7 +37,7 @@ void check_against_autograd(bool discrete, const std::string& activation, bool c
   PpoConfig c;
   c.entropy_coef = 0.05;
   c.clip_value_loss = clip_value_loss;
-  ActorCritic model(ActorCriticOptions(D, A, discrete).hidden({16, 8}).activation(activation).init_log_std(-0.3));
+  ActorCritic model(ActorCriticOptions(D, A, discrete).hidden({16, 8}).activation(parse_choice("activation", activation, activation_names())).init_log_std(-0.3));
   // Larger output weights than PPO's init, so ratios leave the clip range.
   {
     torch::NoGradGuard g;
@@ -88,7 +88,7 @@ TEST_CASE("ppo fused: only plain MLP actor-critics on the CPU take the fast path
   const ActorCritic plain(ActorCriticOptions(4, 2, true));
   for (auto change : std::vector<std::function<void(PpoConfig&)>>{
            [](PpoConfig& p) { p.recurrent = true; }, [](PpoConfig& p) { p.shared_trunk = true; },
-           [](PpoConfig& p) { p.state_dependent_std = true; }, [](PpoConfig& p) { p.activation = "elu"; },
+           [](PpoConfig& p) { p.state_dependent_std = true; }, [](PpoConfig& p) { p.activation = Activation::kElu; },
            [](PpoConfig& p) { p.hidden = {}; }}) {
     PpoConfig bad;
     change(bad);
@@ -100,7 +100,7 @@ TEST_CASE("ppo fused: only plain MLP actor-critics on the CPU take the fast path
   REQUIRE_FALSE(FusedPpo::supports(*ActorCritic(ActorCriticOptions(4, 2, true).recurrent(true)), c));
   REQUIRE_FALSE(FusedPpo::supports(*ActorCritic(ActorCriticOptions(4, 2, true).shared_trunk(true)), c));
   REQUIRE_FALSE(FusedPpo::supports(*ActorCritic(ActorCriticOptions(4, 2, false).state_dependent_std(true)), c));
-  REQUIRE_FALSE(FusedPpo::supports(*ActorCritic(ActorCriticOptions(4, 2, true).activation("elu")), c));
+  REQUIRE_FALSE(FusedPpo::supports(*ActorCritic(ActorCriticOptions(4, 2, true).activation(Activation::kElu)), c));
 }
 
 TEST_CASE("ppo fused: rollout inference matches the module's forward, and samples from it", "[ppo]") {

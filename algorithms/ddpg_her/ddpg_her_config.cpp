@@ -21,11 +21,11 @@ DdpgHerConfig read_ddpg_her_config(ConfigReader& c) {
   d.noise_eps = c.number("noise_eps", d.noise_eps, Range::at_least(0));
   d.random_eps = c.number("random_eps", d.random_eps, Range::closed(0, 1));
   d.buffer_size = c.integer("buffer_size", d.buffer_size, Range::closed(1, int64_t{1} << 32));
-  d.replay_strategy = c.string("replay_strategy", d.replay_strategy, {"future", "final", "episode", "none"});
+  d.replay_strategy = c.choice("replay_strategy", d.replay_strategy, her_strategy_names());
   d.replay_k = c.integer("replay_k", d.replay_k, Range::closed(0, 1000));
   d.hidden = c.integers("hidden", d.hidden, Range::closed(1, 1 << 16));
   if (d.hidden.empty()) c.fail("hidden", "expected at least one hidden layer");
-  d.activation = c.string("activation", d.activation, {"tanh", "relu", "elu"});
+  d.activation = c.choice("activation", d.activation, hidden_activation_names());
   return d;
 }
 

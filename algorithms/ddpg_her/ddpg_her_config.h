@@ -7,8 +7,19 @@
 #include <vector>
 
 #include "core/config.h"
+#include "models/activation.h"
 
 namespace mvrl {
+
+// Where a relabelled goal comes from: an achieved goal later in the same
+// episode (future), its last (final), any of its steps (episode); none: no relabelling.
+enum class HerStrategy { kFuture, kFinal, kEpisode, kNone };
+inline const std::vector<std::pair<std::string, HerStrategy>>& her_strategy_names() {
+  static const std::vector<std::pair<std::string, HerStrategy>> names{
+      {"future", HerStrategy::kFuture}, {"final", HerStrategy::kFinal}, {"episode", HerStrategy::kEpisode},
+      {"none", HerStrategy::kNone}};
+  return names;
+}
 
 struct DdpgHerConfig {
   // One cycle: every one of `rollouts` envs steps `steps_per_cycle` times
@@ -30,10 +41,10 @@ struct DdpgHerConfig {
   double noise_eps = 0.2;       // Gaussian exploration noise std (actions in [-1, 1])
   double random_eps = 0.3;      // probability of a uniformly random action
   int64_t buffer_size = 1000000;  // transitions
-  std::string replay_strategy = "future";  // future, final, episode, none
+  HerStrategy replay_strategy = HerStrategy::kFuture;
   int64_t replay_k = 4;         // relabelled : original = k : 1
   std::vector<int64_t> hidden{256, 256, 256};
-  std::string activation = "relu";
+  Activation activation = Activation::kRelu;
 };
 
 DdpgHerConfig read_ddpg_her_config(ConfigReader& c);

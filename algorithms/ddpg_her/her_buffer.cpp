@@ -52,7 +52,7 @@ std::pair<int64_t, int64_t> HerReplayBuffer::episode_of(int64_t index) const {
   return {ep_start_[s].item<int64_t>(), ep_end_[s].item<int64_t>()};
 }
 
-HerBatch HerReplayBuffer::sample(int64_t batch, const std::string& strategy, int64_t replay_k,
+HerBatch HerReplayBuffer::sample(int64_t batch, HerStrategy strategy, int64_t replay_k,
                                  const GoalEnv& env) const {
   const int64_t n = size();
   if (n == 0) throw std::logic_error("HER buffer: sample() before any episode was stored");
@@ -69,21 +69,25 @@ HerBatch HerReplayBuffer::sample(int64_t batch, const std::string& strategy, int
   const auto end = ep_end_.index_select(0, s);
   b.goal_source = torch::full({batch}, -1, torch::kInt64);
   b.relabelled = torch::zeros({batch}, torch::kBool);
-  if (strategy != "none" && replay_k > 0) {
+  if (strategy != HerStrategy::kNone && replay_k > 0) {
     const double future_p = 1.0 - 1.0 / (1.0 + static_cast<double>(replay_k));
     b.relabelled = torch::rand({batch}) < future_p;
     const auto u = torch::rand({batch}, torch::kFloat64);
     torch::Tensor source;
-    if (strategy == "future") {
+    switch (strategy) {
+      case HerStrategy::kFuture:
       // Baselines: future_t = t + 1 + floor(U * (T - t)) over T + 1 achieved goals,
       // i.e. the achieved_next of a transition in [t, end).
-      source = b.index + (u * (end - b.index).to(torch::kFloat64)).floor().to(torch::kInt64);
-    } else if (strategy == "final") {
-      source = end - 1;
-    } else if (strategy == "episode") {
-      source = start + (u * (end - start).to(torch::kFloat64)).floor().to(torch::kInt64);
-    } else {
-      throw std::invalid_argument("HER buffer: unknown replay strategy \"" + strategy + "\"");
+        source = b.index + (u * (end - b.index).to(torch::kFloat64)).floor().to(torch::kInt64);
+        break;
+      case HerStrategy::kFinal:
+        source = end - 1;
+        break;
+      case HerStrategy::kEpisode:
+        source = start + (u * (end - start).to(torch::kFloat64)).floor().to(torch::kInt64);
+        break;
+      case HerStrategy::kNone:
+        break;
     }
     source = torch::minimum(source, end - 1);
     b.goal_source = torch::where(b.relabelled, source, b.goal_source);

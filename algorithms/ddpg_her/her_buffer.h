@@ -11,6 +11,7 @@
 
 #include <torch/torch.h>
 
+#include "algorithms/ddpg_her/ddpg_her_config.h"
 #include "core/checkpoint.h"
 #include "envs/goal_env.h"
 
@@ -40,7 +41,7 @@ class HerReplayBuffer {
   std::pair<int64_t, int64_t> episode_of(int64_t index) const;
 
   // Draws from torch's default generator (the run seed fixes it).
-  HerBatch sample(int64_t batch, const std::string& strategy, int64_t replay_k, const GoalEnv& env) const;
+  HerBatch sample(int64_t batch, HerStrategy strategy, int64_t replay_k, const GoalEnv& env) const;
 
   void save(CheckpointWriter& ckpt, const std::string& prefix) const;
   void load(CheckpointReader& ckpt, const std::string& prefix);

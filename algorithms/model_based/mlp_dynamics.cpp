@@ -15,7 +15,7 @@ std::pair<torch::Tensor, torch::Tensor> moments(const torch::Tensor& t) {
 MlpDynamicsOptions read_mlp_dynamics_options(ConfigReader& c) {
   MlpDynamicsOptions o;
   o.hidden = c.integers("hidden", o.hidden, Range::at_least(1));
-  o.activation = c.string("activation", o.activation, {"relu", "tanh", "elu"});
+  o.activation = c.choice("activation", o.activation, hidden_activation_names());
   o.lr = c.number("lr", o.lr, Range::positive());
   o.epochs = c.integer("epochs", o.epochs, Range::at_least(1));
   o.minibatch_size = c.integer("minibatch_size", o.minibatch_size, Range::at_least(1));

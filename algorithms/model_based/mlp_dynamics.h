@@ -10,7 +10,7 @@ namespace mvrl {
 
 struct MlpDynamicsOptions {
   std::vector<int64_t> hidden{128};
-  std::string activation = "relu";
+  Activation activation = Activation::kRelu;
   double lr = 1e-3;
   int64_t epochs = 50;        // passes over all data per fit (warm-started)
   int64_t minibatch_size = 64;

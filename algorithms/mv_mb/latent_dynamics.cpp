@@ -4,13 +4,10 @@
 
 namespace mvrl {
 
-std::vector<std::string> imagination_names() { return {"mean", "sample_latent", "sample"}; }
-
-Imagination imagination_from_name(const std::string& name) {
-  if (name == "mean") return Imagination::mean;
-  if (name == "sample_latent") return Imagination::sample_latent;
-  if (name == "sample") return Imagination::sample;
-  throw std::invalid_argument("unknown imagination '" + name + "' (mean, sample_latent, sample)");
+const std::vector<std::pair<std::string, Imagination>>& imagination_names() {
+  static const std::vector<std::pair<std::string, Imagination>> names{
+      {"mean", Imagination::mean}, {"sample_latent", Imagination::sample_latent}, {"sample", Imagination::sample}};
+  return names;
 }
 
 torch::Tensor LatentDynamics::pack(const torch::Tensor& z, const MemoryState& memory) const {

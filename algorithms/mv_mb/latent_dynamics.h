@@ -25,8 +25,8 @@ enum class Imagination {
   sample_latent,  // s_{t'+1} ~ the memory's Gaussian, observation = decoded mean
   sample,         // both sampled (the paper's algorithm 1)
 };
-Imagination imagination_from_name(const std::string& name);
-std::vector<std::string> imagination_names();
+// Config names: "mean", "sample_latent", "sample".
+const std::vector<std::pair<std::string, Imagination>>& imagination_names();
 
 class LatentDynamics : public DynamicsModel {
  public:

@@ -29,9 +29,10 @@ struct MvMbConfig {
   // h_t); "reset": plan every step from a fresh memory, as the learner trains
   // it (windows of learner.length steps from a zero state), for tasks whose
   // single observation is the full state.
-  std::string plan_memory = "episode";
+  enum class PlanMemory { kEpisode, kReset };
+  PlanMemory plan_memory = PlanMemory::kEpisode;
   std::string task_reward = "task";  // what the planner scores: the env's reward or a dense surrogate
-  std::string imagination = "mean";  // how planned rollouts advance (latent_dynamics.h)
+  Imagination imagination = Imagination::mean;  // how planned rollouts advance (latent_dynamics.h)
   LatentModelOptions model;
   json planner = json::object();
 };
@@ -40,7 +41,7 @@ struct MvMbConfig {
 class MpcPolicy : public Policy {
  public:
   MpcPolicy(LatentModel& model, const MvMbConfig& c, const Space& action_space, TaskModel task)
-      : model_(model), dynamics_(model, c.task_view, imagination_from_name(c.imagination)), c_(c), space_(action_space), task_(std::move(task)) {}
+      : model_(model), dynamics_(model, c.task_view, c.imagination), c_(c), space_(action_space), task_(std::move(task)) {}
 
   torch::Tensor act(const VecObs& obs, bool /*deterministic*/) override {
     torch::NoGradGuard no_grad;
@@ -48,7 +49,7 @@ class MpcPolicy : public Policy {
     ensure(n);
     // The filtering posterior reads the memory carried through the episode.
     const torch::Tensor z = model_.infer(obs, c_.task_view, false, memory_.h);
-    if (c_.plan_memory == "reset") memory_ = model_.model()->memory->initial_state(n);
+    if (c_.plan_memory == MvMbConfig::PlanMemory::kReset) memory_ = model_.model()->memory->initial_state(n);
     const torch::Tensor states = dynamics_.pack(z, memory_);
     std::vector<torch::Tensor> actions;
     double predicted = 0;
@@ -250,9 +251,10 @@ std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerC
   c.pretrain_iterations = section.integer("pretrain_iterations", c.pretrain_iterations, Range::at_least(0));
   c.model_iterations = section.integer("model_iterations", c.model_iterations, Range::at_least(0));
   c.diagnostic_horizon = section.integer("diagnostic_horizon", c.diagnostic_horizon, Range::closed(0, 1000));
-  c.plan_memory = section.string("plan_memory", c.plan_memory, {"episode", "reset"});
+  c.plan_memory = section.choice("plan_memory", c.plan_memory,
+                                 {{"episode", MvMbConfig::PlanMemory::kEpisode}, {"reset", MvMbConfig::PlanMemory::kReset}});
   c.task_reward = section.string("task_reward", c.task_reward, task_reward_names());
-  c.imagination = section.string("imagination", c.imagination, imagination_names());
+  c.imagination = section.choice("imagination", c.imagination, imagination_names());
   auto model = section.object_or_empty("model");
   c.model = read_latent_model_options(model);
   model.finish();

@@ -36,7 +36,10 @@ struct MvPtConfig : MvPtSettings {
   // rollouts and the model trains on all of them.
   bool record_all_views = false;
   int64_t target_policy_episodes = 0;  // per other view and PPO iteration (0: the paper)
-  std::string target_episodes_act_in = "target";  // or "policy"
+  // Who acts in the target episodes: the target view's own policy (through
+  // its encoder), or the policy view's, with every view recorded.
+  enum class TargetActor { kTarget, kPolicy };
+  TargetActor target_episodes_act_in = TargetActor::kTarget;
   // Not in the paper (0 = never): from this many interactions on the model
   // stops training (and no target episodes are recorded), so the latent
   // the policy reads stops moving under it.
@@ -114,7 +117,7 @@ class MvPtTrainer : public Trainer {
         if (v != c.policy_view)
           target_envs_.push_back(std::make_unique<VecEnv>(
               [this, v] {
-                return make_multi_view_env(ctx_.env, c_.target_episodes_act_in == "target" ? ViewSchedule::fixed(v)
+                return make_multi_view_env(ctx_.env, c_.target_episodes_act_in == MvPtConfig::TargetActor::kTarget ? ViewSchedule::fixed(v)
                                                                                            : ViewSchedule::all());
               },
               1, 1));
@@ -296,7 +299,8 @@ std::unique_ptr<Trainer> make_mvpt_trainer(ConfigReader& section, const TrainerC
   ppo.finish();
   c.record_all_views = section.boolean("record_all_views", c.record_all_views);
   c.target_policy_episodes = section.integer("target_policy_episodes", c.target_policy_episodes, Range::closed(0, 1000));
-  c.target_episodes_act_in = section.string("target_episodes_act_in", c.target_episodes_act_in, {"target", "policy"});
+  c.target_episodes_act_in = section.choice("target_episodes_act_in", c.target_episodes_act_in,
+                                           {{"target", MvPtConfig::TargetActor::kTarget}, {"policy", MvPtConfig::TargetActor::kPolicy}});
   c.freeze_model_at = section.integer("freeze_model_at", c.freeze_model_at, Range::at_least(0));
   c.align_after_freeze = section.boolean("align_after_freeze", c.align_after_freeze);
   if (c.align_after_freeze && (c.freeze_model_at == 0 || c.model.correspondence_updates == 0))

@@ -25,7 +25,7 @@ PpoConfig read_ppo_config(ConfigReader& c) {
   p.normalize_observations = c.boolean("normalize_observations", p.normalize_observations);
   p.obs_clip = c.number("obs_clip", p.obs_clip, Range::positive());
   p.hidden = c.integers("hidden", p.hidden, Range::closed(1, 1 << 16));
-  p.activation = c.string("activation", p.activation, {"tanh", "relu", "elu"});
+  p.activation = c.choice("activation", p.activation, hidden_activation_names());
   p.shared_trunk = c.boolean("shared_trunk", p.shared_trunk);
   p.init_log_std = c.number("init_log_std", p.init_log_std, Range::closed(-20, 2));
   p.state_dependent_std = c.boolean("state_dependent_std", p.state_dependent_std);
@@ -50,7 +50,8 @@ std::string fused_ppo_unsupported(const PpoConfig& c, const std::string& device)
   if (c.recurrent) return "recurrent policies";
   if (c.shared_trunk) return "a shared trunk";
   if (c.state_dependent_std) return "a state-dependent std";
-  if (c.activation != "tanh" && c.activation != "relu") return "the activation \"" + c.activation + "\"";
+  if (c.activation != Activation::kTanh && c.activation != Activation::kRelu)
+    return "the activation \"" + choice_name(c.activation, activation_names()) + "\"";
   if (c.hidden.empty()) return "networks without a hidden layer";
   if (device != "cpu") return "devices other than the CPU";
   return "";

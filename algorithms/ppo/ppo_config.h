@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/config.h"
+#include "models/activation.h"
 
 namespace mvrl {
 
@@ -32,7 +33,7 @@ struct PpoConfig {
   double obs_clip = 10.0;
   // Network.
   std::vector<int64_t> hidden{64, 64};
-  std::string activation = "tanh";
+  Activation activation = Activation::kTanh;
   bool shared_trunk = false;
   double init_log_std = 0.0;
   bool state_dependent_std = false;

@@ -142,7 +142,7 @@ bool FusedPpo::supports(const ActorCriticImpl& model, const PpoConfig& config) {
   // The model itself, which need not have been built from `config`.
   const auto& o = model.options;
   if (o.recurrent() || o.shared_trunk() || o.state_dependent_std()) return false;
-  if (o.activation() != "tanh" && o.activation() != "relu") return false;
+  if (o.activation() != Activation::kTanh && o.activation() != Activation::kRelu) return false;
   if (model.actor_trunk->options.out() != 0 || model.critic_trunk->options.out() != 0) return false;
   const auto p = model.actor_trunk->layers->parameters();
   if (p.empty() || !p[0].device().is_cpu() || p[0].scalar_type() != torch::kFloat32) return false;
@@ -152,7 +152,7 @@ bool FusedPpo::supports(const ActorCriticImpl& model, const PpoConfig& config) {
 FusedPpo::FusedPpo(ActorCriticImpl& model, const PpoConfig& config)
     : config_(config),
       discrete_(model.options.discrete()),
-      relu_(model.options.activation() == "relu"),
+      relu_(model.options.activation() == Activation::kRelu),
       action_dim_(model.options.action_dim()) {
   TORCH_CHECK(supports(model, config), "FusedPpo: unsupported actor-critic");
   for (const auto& l : linear_layers(model.actor_trunk)) actor_.layers.push_back({l->weight, l->bias});

@@ -8,13 +8,12 @@ namespace mvrl {
 
 PongEnv::PongEnv(const PongOptions& o) : options_(o), game_(o.game) {
   auto bad = [](const std::string& what) { throw std::invalid_argument("pong: " + what); };
-  if (o.obs != "raw" && o.obs != "preprocessed") bad("obs must be \"raw\" or \"preprocessed\", got \"" + o.obs + "\"");
   if (o.frame_skip < 1) bad("frame_skip must be >= 1");
   if (!(o.sticky_action_prob >= 0 && o.sticky_action_prob <= 1)) bad("sticky_action_prob must be in [0, 1]");
   if (o.noop_max < 0) bad("noop_max must be >= 0");
   if (o.frame_cap < 0 || o.max_episode_steps < 0) bad("frame_cap and max_episode_steps must be >= 0");
   spec_.id = "pong";
-  spec_.observation_space = o.obs == "raw"
+  spec_.observation_space = o.obs == PongObs::kRaw
                                 ? Space::box({pong::kHeight, pong::kWidth, pong::kChannels}, 0.0f, 255.0f)
                                 : Space::box({1, pong::kPreprocessedSize, pong::kPreprocessedSize}, 0.0f, 1.0f);
   spec_.action_space = Space::discrete(pong::kNumActions);
@@ -26,7 +25,7 @@ PongEnv::PongEnv(const PongOptions& o) : options_(o), game_(o.game) {
 
 Vec PongEnv::observe() {
   game_.render(frame_.data());
-  if (options_.obs == "raw") return Vec(frame_.begin(), frame_.end());
+  if (options_.obs == PongObs::kRaw) return Vec(frame_.begin(), frame_.end());
   Vec out(static_cast<size_t>(pong::kPreprocessedSize * pong::kPreprocessedSize));
   pong::preprocess(frame_.data(), out.data());
   return out;

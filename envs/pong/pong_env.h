@@ -13,14 +13,24 @@
 #pragma once
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "envs/env.h"
 #include "envs/pong/game.h"
 
 namespace mvrl {
 
+// The base observation: the raw RGB frame, or the paper's 64x64 grey frame.
+enum class PongObs { kRaw, kPreprocessed };
+inline const std::vector<std::pair<std::string, PongObs>>& pong_obs_names() {
+  static const std::vector<std::pair<std::string, PongObs>> names{{"raw", PongObs::kRaw},
+                                                                  {"preprocessed", PongObs::kPreprocessed}};
+  return names;
+}
+
 struct PongOptions {
-  std::string obs = "raw";        // "raw" or "preprocessed"
+  PongObs obs = PongObs::kRaw;
   int frame_skip = 4;             // emulated frames per step
   double sticky_action_prob = 0;  // per frame, keep the previous action with this probability (ALE v5: 0.25)
   int noop_max = 3;               // reset plays U{0..noop_max} NOOP steps
