@@ -1,7 +1,6 @@
 add_library(mvrl_algorithms STATIC
   ddpg_her/ddpg_her_agent.cpp
   ddpg_her/ddpg_her_config.cpp
-  ddpg_her/ddpg_her_trainers.cpp
   ddpg_her/her_buffer.cpp
   evaluation.cpp
   gradient_step.cpp
@@ -25,11 +24,11 @@ add_library(mvrl_algorithms STATIC
   policy_learning.cpp
   flat_adam.cpp
   planning/planners.cpp
-  ppo/obs_adapter.cpp
+  obs_adapter.cpp
   ppo/ppo_agent.cpp
   ppo/ppo_config.cpp
   ppo/ppo_fused.cpp
-  ppo/ppo_trainers.cpp
+  model_free_trainers.cpp
   rl_math.cpp
   random_trainer.cpp
   trainer_registry.cpp

@@ -188,7 +188,7 @@ TEST_CASE("ddpg-her: a short run on an easy goal task improves the test success 
   ScalarWriter log(dir + "/scalars.csv");
   const double before = evaluate(agent.policy(), cfg, ViewSchedule::fixed(0), 50, 99, 5).success_rate();
   int64_t steps = 0;
-  while (steps < 4000) steps += agent.cycle(log, steps);
+  while (steps < 4000) steps += agent.iterate(log, steps);
   const EvalResult after = evaluate(agent.policy(), cfg, ViewSchedule::fixed(0), 50, 99, 5);
   INFO("success before " << before << ", after " << after.success_rate());
   REQUIRE(after.successes.size() == 50);
@@ -222,7 +222,7 @@ TEST_CASE("ddpg-her: with a replay encoding the buffer keeps raw rows and each s
   agent.set_episode_observer([&](const HerEpisode& e) { seen.push_back(e); });
   const std::string dir = mvrl_test::temp_dir("ddpg_her_replay_encoding");
   ScalarWriter log(dir + "/scalars.csv");
-  for (int k = 0; k < 8; ++k) agent.cycle(log, 5 * k);
+  for (int k = 0; k < 8; ++k) agent.iterate(log, 5 * k);
   REQUIRE(agent.buffer().obs_dim() == 2);  // the raw observation part, not the 3 encoded features
   REQUIRE_FALSE(seen.empty());
   int64_t stored = 0;
@@ -290,6 +290,9 @@ TEST_CASE("ddpg-her: parking runs log success per view, resume exactly, and refu
     const json summary = load_json_file(run + "/summary.json");
     REQUIRE(summary["final_eval_success"].contains("mean"));
     if (m == "mv-pt-ddpg-her") REQUIRE(summary["timing"]["random_interactions"] == 50);  // 2 episodes of 25, counted
+    // Each view's count: per-view agents, their own interactions; MV-MF sees every view every step.
+    if (m == "ddpg-her") REQUIRE(summary["view_interactions"] == json::array({200, 200}));
+    if (m == "mv-mf-ddpg-her") REQUIRE(summary["view_interactions"] == json::array({400, 400}));
     // Resume from the checkpoint at 300 interactions (the last two are kept): the same log.
     std::filesystem::remove(run + "/summary.json");
     std::filesystem::remove(run + "/checkpoints/ckpt_400.pt");

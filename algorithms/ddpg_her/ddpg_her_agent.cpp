@@ -6,6 +6,7 @@
 #include "algorithms/gradient_step.h"
 #include "algorithms/rl_math.h"
 #include "core/device.h"
+#include "envs/registry.h"
 
 namespace mvrl {
 
@@ -184,7 +185,7 @@ void DdpgHerAgent::update_targets() {
   polyak_update(*critic_target_, *critic_, config_.polyak);
 }
 
-int64_t DdpgHerAgent::cycle(ScalarWriter& log, int64_t step_base) {
+int64_t DdpgHerAgent::iterate(ScalarWriter& log, int64_t step_base) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   {
@@ -282,6 +283,21 @@ void DdpgHerAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
     p.goal = rows("goal");
     p.action = rows("action");
   }
+}
+
+AgentRecipe ddpg_her_agent_recipe(const DdpgHerConfig& config, const EnvConfig& env) {
+  std::shared_ptr<const Env> proto = make_env(env.name, env.options);
+  const GoalEnv* goal = as_goal_env(*proto);
+  if (!goal) throw ConfigError("env.name: DDPG+HER needs a goal-conditioned env (parking), got \"" + env.name + "\"");
+  const int64_t goal_dim = goal->goal_dim();
+  AgentRecipe r;
+  r.num_envs = config.rollouts;
+  r.observed_spaces = [goal_dim](const std::vector<Space>& views) { return observation_part_spaces(views, goal_dim); };
+  r.make = [config, proto](const ObservationAdapter& adapter, std::unique_ptr<VecEnv> vec, int64_t total,
+                           const std::string& tag, uint64_t seed) -> std::unique_ptr<Agent> {
+    return std::make_unique<DdpgHerAgent>(config, adapter, proto, std::move(vec), total, tag, seed);
+  };
+  return r;
 }
 
 }  // namespace mvrl

@@ -12,13 +12,15 @@
 #include <optional>
 #include <string>
 
+#include "algorithms/agent.h"
 #include "algorithms/ddpg_her/ddpg_her_config.h"
 #include "algorithms/ddpg_her/her_buffer.h"
 #include "algorithms/flat_adam.h"
 #include "algorithms/policy.h"
-#include "algorithms/ppo/obs_adapter.h"
+#include "algorithms/obs_adapter.h"
 #include "core/checkpoint.h"
 #include "core/scalars.h"
+#include "envs/registry.h"
 #include "models/mlp.h"
 #include "models/normalizer.h"
 
@@ -62,7 +64,7 @@ class DdpgHerPolicy : public Policy {
   DdpgHerAgent& agent_;
 };
 
-class DdpgHerAgent {
+class DdpgHerAgent : public Agent {
  public:
   // `goal_env` gives compute_reward for relabelling (any instance of the env).
   // `adapter` maps observations to the networks' input (test episodes use it
@@ -71,16 +73,18 @@ class DdpgHerAgent {
                std::unique_ptr<VecEnv> env, int64_t total_interactions, std::string tag, uint64_t seed,
                std::optional<ReplayEncoding> replay = std::nullopt);
 
-  // One cycle; logs train/* every `cycles` cycles at `step_base` + its
+  // One cycle (Agent::iterate); logs train/* every `cycles` cycles at `step_base` + its
   // interactions. Returns the environment interactions it used.
-  int64_t cycle(ScalarWriter& log, int64_t step_base);
+  int64_t iterate(ScalarWriter& log, int64_t step_base) override;
+  int64_t interactions() const override { return cycles_ * interactions_per_cycle(); }
 
-  Policy& policy() { return policy_; }
+  Policy& policy() override { return policy_; }
   int64_t interactions_per_cycle() const { return steps_per_cycle_ * env_->num_envs(); }
   const HerReplayBuffer& buffer() const { return *buffer_; }
   int64_t updates() const { return updates_; }
   double rollout_seconds() const { return rollout_seconds_; }
   double update_seconds() const { return update_seconds_; }
+  AgentTiming timing() const override { return {rollout_seconds_, update_seconds_, updates_}; }
 
   // Actions in [-1, 1] for normalised-space inputs (raw o, g in, clipped and normalised here).
   torch::Tensor actions(const torch::Tensor& obs, const torch::Tensor& goal, bool explore);
@@ -93,8 +97,8 @@ class DdpgHerAgent {
   // them, actions in [-1, 1]), after it is stored.
   void set_episode_observer(std::function<void(const HerEpisode&)> f) { observer_ = std::move(f); }
 
-  void save(CheckpointWriter& ckpt, const std::string& prefix);
-  void load(CheckpointReader& ckpt, const std::string& prefix);
+  void save(CheckpointWriter& ckpt, const std::string& prefix) override;
+  void load(CheckpointReader& ckpt, const std::string& prefix) override;
 
  private:
   friend class DdpgHerPolicy;
@@ -131,5 +135,9 @@ class DdpgHerAgent {
   // Sums over the current logging period (saved, so a resumed log is identical).
   std::map<std::string, double> period_;
 };
+
+// DDPG+HER agents for the methods composed over Agent
+// (model_free_trainers.cpp); throws ConfigError unless `env` is goal-conditioned.
+AgentRecipe ddpg_her_agent_recipe(const DdpgHerConfig& config, const EnvConfig& env);
 
 }  // namespace mvrl

@@ -99,7 +99,7 @@ class MvPtDdpgHerTrainer : public Trainer {
     while (interactions_ < target) {
       training_ = true;
       const int64_t before = interactions_;
-      interactions_ += agent_->cycle(log, interactions_);
+      interactions_ += agent_->iterate(log, interactions_);
       training_ = false;
       // A refit whenever the count passes a multiple of model_every (a pure
       // function of the count, so a resumed run refits where the first did).
@@ -115,7 +115,7 @@ class MvPtDdpgHerTrainer : public Trainer {
   Policy& policy_for_view(int) override { return agent_->policy(); }
 
   json timing() const override {
-    json t = agents_timing(std::vector<const DdpgHerAgent*>{agent_.get()});
+    json t = agent_->timing().to_json();
     t["random_rollout_s"] = random_seconds_;
     t["model_update_s"] = model_seconds_;
     t["model_updates"] = model_->updates();

@@ -341,4 +341,16 @@ void PpoAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
               ckpt.tensor(prefix + "state.critic_h").to(dev), ckpt.tensor(prefix + "state.critic_c").to(dev)};
 }
 
+AgentRecipe ppo_agent_recipe(const PpoConfig& config) {
+  AgentRecipe r;
+  r.description = describe_update_path(config);
+  r.num_envs = config.num_envs;
+  r.observed_spaces = [](const std::vector<Space>& views) { return views; };
+  r.make = [config](const ObservationAdapter& adapter, std::unique_ptr<VecEnv> env, int64_t total,
+                    const std::string& tag, uint64_t seed) -> std::unique_ptr<Agent> {
+    return std::make_unique<PpoAgent>(config, adapter, std::move(env), total, tag, seed);
+  };
+  return r;
+}
+
 }  // namespace mvrl

@@ -10,9 +10,10 @@
 #include <memory>
 #include <string>
 
+#include "algorithms/agent.h"
 #include "algorithms/flat_adam.h"
 #include "algorithms/policy.h"
-#include "algorithms/ppo/obs_adapter.h"
+#include "algorithms/obs_adapter.h"
 #include "algorithms/ppo/ppo_config.h"
 #include "algorithms/ppo/ppo_fused.h"
 #include "core/checkpoint.h"
@@ -57,7 +58,7 @@ struct PpoMinibatch {
 torch::Tensor ppo_minibatch_loss(const ActionDist& dist, const torch::Tensor& values, const PpoMinibatch& mb,
                                  const PpoConfig& config, std::map<std::string, double>& acc);
 
-class PpoAgent {
+class PpoAgent : public Agent {
  public:
   // `tag` prefixes this agent's scalars ("train/" or "train/<view>/").
   PpoAgent(const PpoConfig& config, ObservationAdapter adapter, std::unique_ptr<VecEnv> env,
@@ -65,14 +66,15 @@ class PpoAgent {
 
   // One rollout plus one update; logs train/* at `step_base` + its interactions.
   // Returns the environment interactions it used.
-  int64_t iterate(ScalarWriter& log, int64_t step_base);
+  int64_t iterate(ScalarWriter& log, int64_t step_base) override;
+  int64_t interactions() const override { return updates_ * interactions_per_iteration(); }
 
   // Called after every rollout step with the observation acted on, the
   // action and the step's outcome (MV-PT keeps the agent's data for its model).
   using StepObserver = std::function<void(const VecObs& obs, const torch::Tensor& action, const VecStep& step)>;
   void set_step_observer(StepObserver f) { observer_ = std::move(f); }
 
-  Policy& policy() { return policy_; }
+  Policy& policy() override { return policy_; }
   // "fused" or "autograd": how update() computes its gradients.
   const char* update_path() const { return fused_ ? "fused" : "autograd"; }
   int64_t interactions_per_iteration() const { return config_.horizon * env_->num_envs(); }
@@ -80,9 +82,10 @@ class PpoAgent {
 
   double rollout_seconds() const { return rollout_seconds_; }
   double update_seconds() const { return update_seconds_; }
+  AgentTiming timing() const override { return {rollout_seconds_, update_seconds_, updates_}; }
 
-  void save(CheckpointWriter& ckpt, const std::string& prefix);
-  void load(CheckpointReader& ckpt, const std::string& prefix);
+  void save(CheckpointWriter& ckpt, const std::string& prefix) override;
+  void load(CheckpointReader& ckpt, const std::string& prefix) override;
 
  private:
   friend class PpoPolicy;
@@ -118,5 +121,8 @@ class PpoAgent {
   RecurrentState state_;
   StepObserver observer_;
 };
+
+// PPO agents for the methods composed over Agent (model_free_trainers.cpp).
+AgentRecipe ppo_agent_recipe(const PpoConfig& config);
 
 }  // namespace mvrl

@@ -1,4 +1,4 @@
-#include "algorithms/ppo/obs_adapter.h"
+#include "algorithms/obs_adapter.h"
 
 namespace mvrl {
 
