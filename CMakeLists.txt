@@ -34,6 +34,10 @@ if(MVRL_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   endif()
 endif()
 
+# Warnings on for everything mvrl compiles (dependencies' headers are system
+# headers, so theirs stay quiet); the tree builds without any.
+add_compile_options(-Wall -Wextra)
+
 # Every external dependency and the shared precompiled torch header. Included
 # (not add_subdirectory) so the imported targets are visible everywhere.
 include(third_party/dependencies.cmake)

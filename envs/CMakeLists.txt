@@ -28,9 +28,10 @@ target_link_libraries(mvrl_envs PUBLIC mvrl::core mvrl::opencv)
 mvrl_reuse_torch_pch(mvrl_envs)
 
 # The Bullet files need neither torch nor its PCH, and must see Bullet's
-# double-precision define (see third_party/dependencies.cmake).
+# double-precision define (see third_party/dependencies.cmake). Bullet's
+# headers come in as system headers, so -Wall -Wextra judge mvrl's code only.
 target_link_libraries(mvrl_envs PRIVATE mvrl::bullet)
 set_source_files_properties(bullet/bullet_world.cpp bullet/hopper.cpp bullet/racecar.cpp bullet/racecar_model.cpp
   PROPERTIES
   SKIP_PRECOMPILE_HEADERS ON COMPILE_DEFINITIONS BT_USE_DOUBLE_PRECISION
-  INCLUDE_DIRECTORIES ${MVRL_BULLET_INCLUDE_DIR})
+  COMPILE_OPTIONS "-isystem;${MVRL_BULLET_INCLUDE_DIR}")

@@ -17,7 +17,7 @@ void check_obs(const torch::Tensor& obs, int64_t dim, const char* env) {
 
 torch::Tensor cartpole_outside(const torch::Tensor& obs) {
   check_obs(obs, 4, "cartpole");
-  return obs.select(1, 0).abs() > Cartpole::kXThreshold | obs.select(1, 2).abs() > Cartpole::kThetaThreshold;
+  return (obs.select(1, 0).abs() > Cartpole::kXThreshold) | (obs.select(1, 2).abs() > Cartpole::kThetaThreshold);
 }
 
 }  // namespace

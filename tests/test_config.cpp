@@ -159,7 +159,7 @@ TEST_CASE("config: a run name is a plain directory name", "[config]") {
     return mvrl::read_run_name(c);
   };
   REQUIRE(name("cartpole_ppo-2.v1") == "cartpole_ppo-2.v1");
-  for (const std::string bad : std::vector<std::string>{"", "a/b", "..", "x..y", "a\\b", "/abs", "a\nb"}) {
+  for (const std::string& bad : std::vector<std::string>{"", "a/b", "..", "x..y", "a\\b", "/abs", "a\nb"}) {
     INFO(bad);
     MVRL_REQUIRE_THROWS_CONTAINING(name(bad), "name: expected a directory name");
   }

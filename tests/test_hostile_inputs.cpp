@@ -442,7 +442,7 @@ TEST_CASE("hostile inputs: bad command lines exit cleanly with one line", "[host
       if (i < 2) tally.add(run_child(argv, 60), exe, what);
     }
   }
-  for (const std::vector<std::string> c : std::vector<std::vector<std::string>>{
+  for (const std::vector<std::string>& c : std::vector<std::vector<std::string>>{
            {"mvrl_env"}, {"mvrl_env", "fly"}, {"mvrl_env", "rollout"}, {"mvrl_env", "rollout", "--steps", "-3", "--out", dir + "/t.csv"},
            {"mvrl_env", "rollout", "--steps", "1e99", "--out", dir + "/t.csv"}, {"mvrl_env", "rollout", "--env", "nope", "--out", dir + "/t.csv"},
            {"mvrl_env", "rollout", "--seed", "-1", "--out", dir + "/t.csv"}, {"mvrl_env", "bench", "--num-envs", "0"},

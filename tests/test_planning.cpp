@@ -69,7 +69,7 @@ TEST_CASE("planning: every planner finds the optimum of a discrete 1-D reach", "
   torch::manual_seed(0);
   PointModel model(true);
   const Space space = Space::discrete(3);
-  for (const json cfg : {json{{"type", "random_shooting"}, {"horizon", 5}, {"population", 5000}},
+  for (const json& cfg : {json{{"type", "random_shooting"}, {"horizon", 5}, {"population", 5000}},
                          json{{"type", "cem"}, {"horizon", 5}, {"population", 100}, {"iterations", 5}, {"elites", 10}},
                          json{{"type", "hill_climbing"}, {"horizon", 5}, {"population", 20}, {"iterations", 30},
                               {"mutation_prob", 0.3}}}) {
@@ -197,7 +197,7 @@ TEST_CASE("planning: MPC with each planner balances the true Cartpole", "[planni
   torch::manual_seed(2);
   TrueCartpole model;
   const TaskModel task = cartpole_task_model();
-  for (const json cfg : {json{{"type", "random_shooting"}, {"horizon", 15}, {"population", 100}},
+  for (const json& cfg : {json{{"type", "random_shooting"}, {"horizon", 15}, {"population", 100}},
                          json{{"type", "cem"}, {"horizon", 15}, {"population", 50}, {"iterations", 3}, {"elites", 5}},
                          json{{"type", "hill_climbing"}, {"horizon", 15}, {"population", 20}, {"iterations", 10}, {"mutation_prob", 0.2}}}) {
     INFO(cfg.dump());

@@ -38,6 +38,9 @@ namespace mvrl {
 // One minibatch: per view, frames [B, L+1, observation shape] and the actions
 // taken between them, int64 [B, L] (discrete) or float [B, L, A].
 struct MultiViewBatch {
+  MultiViewBatch() = default;
+  MultiViewBatch(std::vector<torch::Tensor> frames_, std::vector<torch::Tensor> actions_)
+      : frames(std::move(frames_)), actions(std::move(actions_)) {}
   std::vector<torch::Tensor> frames;
   std::vector<torch::Tensor> actions;
   // Optional, for L_H on corresponding frames (the paper aligns the

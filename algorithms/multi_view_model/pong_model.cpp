@@ -138,7 +138,12 @@ std::shared_ptr<const pong::DatasetReader> open_dataset(const DataConfig& d) {
   return std::make_shared<const pong::DatasetReader>(d.file);
 }
 
-MultiViewBatch to_batch(const pong::SequenceBatch& b) { return {b.frames, b.actions}; }
+MultiViewBatch to_batch(const pong::SequenceBatch& b) {
+  MultiViewBatch out;
+  out.frames = b.frames;
+  out.actions = b.actions;
+  return out;
+}
 
 std::vector<double> dims(int64_t k) {
   std::vector<double> x;
@@ -147,7 +152,7 @@ std::vector<double> dims(int64_t k) {
 }
 
 std::string dim_tag(const std::string& prefix, int64_t k) {
-  char buf[16];
+  char buf[32];
   std::snprintf(buf, sizeof buf, "d%02lld", static_cast<long long>(k));
   return prefix + buf;
 }
@@ -264,7 +269,7 @@ json pair_analysis(const Config& x, MultiViewModel& model, const std::vector<std
     if (r.tag.rfind("mu_gap/", 0) == 0) gap_history[r.tag][r.step] = r.value;
   SeriesPanel history{"|mu_" + a + " - mu_" + b + "| per dimension over training (key elements of " + a + " and of " +
                           b + ", rest averaged)",
-                      "iteration", "mean |mu difference|"};
+                      "iteration", "mean |mu difference|", false, {}, {}, {}};
   std::vector<int64_t> shown = out["both"].get<std::vector<int64_t>>();
   if (shown.size() > 8) shown.resize(8);
   if (!gap_history.empty()) {

@@ -184,7 +184,7 @@ WorldModelsResult run_world_models(const WorldModelsOptions& o, std::shared_ptr<
   json per_view = json::object();
   std::vector<torch::Tensor> lvs;
   SeriesPanel panel{"World Models (one VAE, pooled views): mean log-variance of q(s|o) per dimension", "latent dim",
-                    "log-variance", true};
+                    "log-variance", true, {}, {}, {}};
   for (int64_t d = 0; d < latent_dim; ++d) panel.x.push_back(static_cast<double>(d));
   for (size_t v = 0; v < o.views.size(); ++v) {
     lvs.push_back(mean_log_variance(vae->view_model(0), flatten_sequences(val.frames[v]).to(dev)));

@@ -75,14 +75,6 @@ torch::Tensor LatentModel::unscale(int64_t view, const torch::Tensor& x) const {
   return x * (std_[v] * options_.decoder_std) + mean_[v];
 }
 
-namespace {
-
-DiagGaussian rows_of(const DiagGaussian& q, const torch::Tensor& rows) {
-  return DiagGaussian(q.mean.index_select(0, rows), q.log_std.index_select(0, rows));
-}
-
-}  // namespace
-
 torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs, bool sample,
                                  const torch::Tensor& memory_h) const {
   torch::NoGradGuard no_grad;
