@@ -14,6 +14,7 @@ add_executable(mvrl_tests
   test_config.cpp
   test_ddpg_her.cpp
   test_elbo.cpp
+  test_extension.cpp
   test_experiment.cpp
   test_gp.cpp
   test_gradient_step.cpp
