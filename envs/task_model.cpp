@@ -1,6 +1,9 @@
 #include "envs/task_model.h"
 
+#include <algorithm>
 #include <stdexcept>
+
+#include "core/registry.h"
 
 #include "envs/cartpole.h"
 #include "envs/pendulum.h"
@@ -55,13 +58,33 @@ TaskModel pendulum_task_model() {
   return t;
 }
 
-TaskModel make_task_model(const std::string& env_name, const std::string& reward) {
-  if (reward != "task" && reward != "shaped")
-    throw std::invalid_argument("task model: unknown reward \"" + reward + "\" (expected task or shaped)");
-  if (env_name == "cartpole") return reward == "shaped" ? cartpole_shaped_task_model() : cartpole_task_model();
-  if (env_name == "pendulum") return pendulum_task_model();
-  throw std::invalid_argument("no task model for env \"" + env_name +
-                              "\" (planning needs one; available: cartpole, pendulum)");
+namespace {
+
+Registry<TaskModelFactory>& task_models() {
+  static Registry<TaskModelFactory> r({
+      {"cartpole",
+       [](TaskReward reward) {
+         return reward == TaskReward::kShaped ? cartpole_shaped_task_model() : cartpole_task_model();
+       }},
+      {"pendulum", [](TaskReward) { return pendulum_task_model(); }},
+  });
+  return r;
+}
+
+}  // namespace
+
+void register_task_model(const std::string& env_name, TaskModelFactory factory) {
+  task_models().add(env_name, std::move(factory));
+}
+
+TaskModel make_task_model(const std::string& env_name, TaskReward reward) {
+  const auto names = task_models().names();
+  std::string known;
+  for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+  if (std::find(names.begin(), names.end(), env_name) == names.end())
+    throw std::invalid_argument("no task model for env \"" + env_name + "\" (planning needs one; available: " + known +
+                                ")");
+  return task_models().get(env_name, "task model")(reward);
 }
 
 }  // namespace mvrl

@@ -7,6 +7,7 @@
 
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <torch/torch.h>
@@ -39,14 +40,20 @@ TaskModel pendulum_task_model();
 // The task's 0/1 reward gives every sequence the full horizon's score when a
 // model never predicts a fall within the horizon; this ranks them anyway.
 TaskModel cartpole_shaped_task_model();
-// By env name (registry name: "cartpole", "pendulum") and reward: "task"
-// (the env's own reward) or "shaped" (a dense surrogate where the env has
-// one, else its own). Throws for envs without one, naming those that have one.
-TaskModel make_task_model(const std::string& env_name, const std::string& reward = "task");
-// The reward names make_task_model accepts.
-inline const std::vector<std::string>& task_reward_names() {
-  static const std::vector<std::string> names{"task", "shaped"};
+// What a planner scores: the env's own reward, or a dense surrogate where
+// the env has one (else its own).
+enum class TaskReward { kTask, kShaped };
+inline const std::vector<std::pair<std::string, TaskReward>>& task_reward_names() {
+  static const std::vector<std::pair<std::string, TaskReward>> names{{"task", TaskReward::kTask},
+                                                                     {"shaped", TaskReward::kShaped}};
   return names;
 }
+
+// An env that can be planned in registers its task model under its registry
+// name, one line beside its register_env (built in: cartpole, pendulum).
+using TaskModelFactory = std::function<TaskModel(TaskReward reward)>;
+void register_task_model(const std::string& env_name, TaskModelFactory factory);
+// Throws std::invalid_argument for envs without one, naming those that have one.
+TaskModel make_task_model(const std::string& env_name, TaskReward reward = TaskReward::kTask);
 
 }  // namespace mvrl

@@ -174,7 +174,7 @@ TEST_CASE("planning: task models of Cartpole and Pendulum", "[planning]") {
 }
 
 TEST_CASE("planning: the shaped Cartpole reward ranks states inside the thresholds", "[planning]") {
-  const TaskModel c = make_task_model("cartpole", "shaped");
+  const TaskModel c = make_task_model("cartpole", TaskReward::kShaped);
   // Centred; pole at half the threshold; cart at half its threshold; outside.
   const float half_theta = static_cast<float>(Cartpole::kThetaThreshold / 2), half_x = static_cast<float>(Cartpole::kXThreshold / 2);
   const torch::Tensor obs = torch::tensor({0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, half_theta, 0.0f, half_x, 0.0f, 0.0f, 0.0f,
@@ -188,9 +188,12 @@ TEST_CASE("planning: the shaped Cartpole reward ranks states inside the threshol
   REQUIRE(c.terminated(obs).equal(torch::tensor({false, false, false, true})));
   // Pendulum has no surrogate: "shaped" is its own reward.
   const torch::Tensor up = torch::tensor({-1.0f, 0.0f, 2.0f}).reshape({1, 3});
-  REQUIRE(make_task_model("pendulum", "shaped").reward(up, torch::zeros({1, 1})).item<double>() ==
+  REQUIRE(make_task_model("pendulum", TaskReward::kShaped).reward(up, torch::zeros({1, 1})).item<double>() ==
           Approx(make_task_model("pendulum").reward(up, torch::zeros({1, 1})).item<double>()));
-  MVRL_REQUIRE_THROWS_CONTAINING(make_task_model("cartpole", "dense"), "unknown reward \"dense\"");
+  MVRL_REQUIRE_THROWS_CONTAINING(parse_choice("reward", "dense", task_reward_names()), "unknown reward \"dense\"");
+  // A new env registers its task model with one line.
+  register_task_model("corridor_planning_test", [](TaskReward) { return pendulum_task_model(); });
+  REQUIRE(make_task_model("corridor_planning_test").reward);
 }
 
 TEST_CASE("planning: MPC with each planner balances the true Cartpole", "[planning]") {

@@ -183,7 +183,7 @@ std::unique_ptr<Trainer> make_model_based(ConfigReader& c, const TrainerContext&
     c.fail("views", "expected the first view first (the task's reward reads it)");
   o.rollout_steps = c.integer("rollout_steps", 40, Range::at_least(1));
   o.random_rollouts = c.integer("random_rollouts", 1, Range::at_least(1));
-  const std::string task_reward = c.string("task_reward", "task", task_reward_names());
+  const TaskReward task_reward = c.choice("task_reward", TaskReward::kTask, task_reward_names());
   auto model_section = c.object_or_empty(kind == ModelKind::Gp ? "gp" : "mlp");
   auto planner_section = c.object_or_empty("planner");
   c.finish();

@@ -31,7 +31,7 @@ struct MvMbConfig {
   // single observation is the full state.
   enum class PlanMemory { kEpisode, kReset };
   PlanMemory plan_memory = PlanMemory::kEpisode;
-  std::string task_reward = "task";  // what the planner scores: the env's reward or a dense surrogate
+  TaskReward task_reward = TaskReward::kTask;  // what the planner scores: the env's reward or a dense surrogate
   Imagination imagination = Imagination::mean;  // how planned rollouts advance (latent_dynamics.h)
   LatentModelOptions model;
   json planner = json::object();
@@ -253,7 +253,7 @@ std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerC
   c.diagnostic_horizon = section.integer("diagnostic_horizon", c.diagnostic_horizon, Range::closed(0, 1000));
   c.plan_memory = section.choice("plan_memory", c.plan_memory,
                                  {{"episode", MvMbConfig::PlanMemory::kEpisode}, {"reset", MvMbConfig::PlanMemory::kReset}});
-  c.task_reward = section.string("task_reward", c.task_reward, task_reward_names());
+  c.task_reward = section.choice("task_reward", c.task_reward, task_reward_names());
   c.imagination = section.choice("imagination", c.imagination, imagination_names());
   auto model = section.object_or_empty("model");
   c.model = read_latent_model_options(model);
