@@ -639,8 +639,9 @@ int run_pong_model(const ExperimentArgs& args) {
     if (!args.resume.empty() && fs::exists(dir + "/summary.json")) {
       summary["world_models"] = load_json_file(dir + "/summary.json");
     } else {
-      WorldModelsResult wm = run_world_models(x.world_models, train, validation, x.eval.batch, x.eval.length, x.seed,
-                                              x.latent_dim, x.logvar_threshold, dir, !args.resume.empty());
+      const WorldModelsContext context{train, validation, x.eval.batch, x.eval.length, x.seed, x.latent_dim,
+                                       x.logvar_threshold};
+      WorldModelsResult wm = run_world_models(x.world_models, context, dir, !args.resume.empty());
       if (wm.stopped) {
         std::fprintf(stderr, "stopped; continue with: --resume %s\n", root.c_str());
         return 130;

@@ -145,10 +145,13 @@ class WorldModelsJob : public RunJob {
 
 }  // namespace
 
-WorldModelsResult run_world_models(const WorldModelsOptions& o, std::shared_ptr<const pong::DatasetReader> train,
-                                   std::shared_ptr<const pong::DatasetReader> validation, int64_t eval_batch,
-                                   int64_t eval_length, uint64_t seed, int64_t latent_dim, double logvar_threshold,
+WorldModelsResult run_world_models(const WorldModelsOptions& o, const WorldModelsContext& context,
                                    const std::string& dir, bool resume) {
+  const auto& train = context.train;
+  const auto& validation = context.validation;
+  const int64_t eval_batch = context.eval_batch, eval_length = context.eval_length, latent_dim = context.latent_dim;
+  const uint64_t seed = context.seed;
+  const double logvar_threshold = context.logvar_threshold;
   const RunDir run(dir);
   const auto dev = runtime_device();
   // Non-corresponding sampling: pooling needs no pairs, and it is what a

@@ -37,13 +37,19 @@ struct WorldModelsResult {
   bool stopped = false;
 };
 
-// Trains (or, with resume, continues) in `dir`; eval_batch x (eval_length + 1)
-// held-out frames per view feed the log-variance analysis (key elements:
-// mean log-variance below logvar_threshold).
-WorldModelsResult run_world_models(const WorldModelsOptions& options,
-                                   std::shared_ptr<const pong::DatasetReader> train,
-                                   std::shared_ptr<const pong::DatasetReader> validation, int64_t eval_batch,
-                                   int64_t eval_length, uint64_t seed, int64_t latent_dim, double logvar_threshold,
+// What the baseline shares with the pair models of its experiment.
+struct WorldModelsContext {
+  std::shared_ptr<const pong::DatasetReader> train, validation;
+  // eval_batch x (eval_length + 1) held-out frames per view feed the
+  // log-variance analysis (key elements: mean log-variance below logvar_threshold).
+  int64_t eval_batch = 16, eval_length = 10;
+  uint64_t seed = 0;
+  int64_t latent_dim = 32;
+  double logvar_threshold = -1.0;
+};
+
+// Trains (or, with resume, continues) in `dir`.
+WorldModelsResult run_world_models(const WorldModelsOptions& options, const WorldModelsContext& context,
                                    const std::string& dir, bool resume);
 
 }  // namespace mvrl
