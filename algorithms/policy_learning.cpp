@@ -312,7 +312,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                    {"last_checkpoint", result.last_checkpoint.empty() ? json(nullptr) : json(result.last_checkpoint)},
                    {"final_eval_return", record.last_eval},
                    {"final_eval_success", record.last_success}};
-    write_json_atomic(RunDir(dir).summary_file(), out.summary);
+    write_json_atomic(loop.run_dir().summary_file(), out.summary);
     return out;
   }
   out.stopped = result.status == RunLoopResult::Status::kStopped;
@@ -363,7 +363,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
                  {"view_interactions", trainer.view_interactions(nv)},
                  {"solved_at_wall_time_s", solved ? json(record.solved_wall) : json(nullptr)}};
   if (!robustness.is_null()) out.summary["robustness"] = robustness;
-  if (!out.stopped) write_json_atomic(RunDir(dir).summary_file(), out.summary);
+  if (!out.stopped) write_json_atomic(loop.run_dir().summary_file(), out.summary);
   return out;
 }
 

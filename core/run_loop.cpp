@@ -13,12 +13,12 @@
 namespace mvrl {
 
 RunLoop::RunLoop(RunLoopOptions options, std::function<std::unique_ptr<RunJob>()> make)
-    : options_(std::move(options)), make_(std::move(make)) {}
+    : options_(std::move(options)), run_(options_.dir), make_(std::move(make)) {}
 
 RunLoop::~RunLoop() = default;
 
 void RunLoop::checkpoint() {
-  const RunDir run(options_.dir);
+  const RunDir& run = run_;
   CheckpointWriter ck(options_.kind);
   job_->save(ck);
   ck.add_json("wall_time", clock_.seconds());
@@ -30,7 +30,7 @@ void RunLoop::checkpoint() {
 }
 
 RunLoopResult RunLoop::run() {
-  const RunDir run(options_.dir);
+  const RunDir& run = run_;
   RunLoopResult out;
   job_ = make_();
   std::unique_ptr<CheckpointReader> loaded;

@@ -15,6 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/run_dir.h"
+
 namespace mvrl {
 
 class CheckpointReader;
@@ -106,12 +108,14 @@ class RunLoop {
 
   RunJob& job() { return *job_; }
   const RunClock& clock() const { return clock_; }
-  const std::string& dir() const { return options_.dir; }
+  // The run's directory (created by the constructor).
+  const RunDir& run_dir() const { return run_; }
 
  private:
   void checkpoint();
 
   RunLoopOptions options_;
+  RunDir run_;
   std::function<std::unique_ptr<RunJob>()> make_;
   std::unique_ptr<RunJob> job_;
   std::unique_ptr<ScalarWriter> log_;

@@ -113,6 +113,14 @@ std::vector<std::string> rows(const std::string& dir) {
   return out;
 }
 
+// The log of the same toy run, uninterrupted.
+std::vector<std::string> uninterrupted_rows(const std::string& name) {
+  ToyPlan plain;
+  const std::string dir = mvrl_test::temp_dir(name);
+  run_toy(dir, false, plain);
+  return rows(dir);
+}
+
 }  // namespace
 
 TEST_CASE("run loop: a run stopped mid-way and resumed equals an uninterrupted one", "[run_loop]") {
@@ -138,9 +146,7 @@ TEST_CASE("run loop: a run stopped mid-way and resumed equals an uninterrupted o
 }
 
 TEST_CASE("run loop: an interrupted evaluation writes no rows and is done once on resume", "[run_loop]") {
-  ToyPlan plain;
-  const std::string a = mvrl_test::temp_dir("loop_eval_plain");
-  run_toy(a, false, plain);
+  const auto reference = uninterrupted_rows("loop_eval_plain");
   ToyPlan plan;
   plan.interrupt_eval_at = 6;
   const std::string b = mvrl_test::temp_dir("loop_eval_stopped");
@@ -148,7 +154,7 @@ TEST_CASE("run loop: an interrupted evaluation writes no rows and is done once o
   REQUIRE(first.result.status == RunLoopResult::Status::kStopped);
   for (const auto& row : rows(b)) REQUIRE(row.rfind("6 eval/sum ", 0) == std::string::npos);
   run_toy(b, true, plan);
-  REQUIRE(rows(b) == rows(a));
+  REQUIRE(rows(b) == reference);
 }
 
 TEST_CASE("run loop: a non-finite loss fails the run and keeps the last good checkpoint", "[run_loop]") {
@@ -163,9 +169,7 @@ TEST_CASE("run loop: a non-finite loss fails the run and keeps the last good che
 }
 
 TEST_CASE("run loop: a corrupt newest checkpoint falls back to the older one and rebuilds the job", "[run_loop]") {
-  ToyPlan plain;
-  const std::string a = mvrl_test::temp_dir("loop_fallback_plain");
-  run_toy(a, false, plain);
+  const auto reference = uninterrupted_rows("loop_fallback_plain");
   ToyPlan plan;
   plan.stop_in_advance_at = 7;
   const std::string b = mvrl_test::temp_dir("loop_fallback");
@@ -181,5 +185,5 @@ TEST_CASE("run loop: a corrupt newest checkpoint falls back to the older one and
   const ToyRun resumed = run_toy(b, true, plan, 2);
   REQUIRE(resumed.builds == 2);
   REQUIRE(resumed.result.resumed_from == 6);
-  REQUIRE(rows(b) == rows(a));
+  REQUIRE(rows(b) == reference);
 }

@@ -285,11 +285,16 @@ void DdpgHerAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
   }
 }
 
-AgentRecipe ddpg_her_agent_recipe(const DdpgHerConfig& config, const EnvConfig& env) {
+std::shared_ptr<const Env> make_goal_env(const EnvConfig& env, const std::string& method) {
   std::shared_ptr<const Env> proto = make_env(env.name, env.options);
-  const GoalEnv* goal = as_goal_env(*proto);
-  if (!goal) throw ConfigError("env.name: DDPG+HER needs a goal-conditioned env (parking), got \"" + env.name + "\"");
-  const int64_t goal_dim = goal->goal_dim();
+  if (!as_goal_env(*proto))
+    throw ConfigError("env.name: " + method + " needs a goal-conditioned env (parking), got \"" + env.name + "\"");
+  return proto;
+}
+
+AgentRecipe ddpg_her_agent_recipe(const DdpgHerConfig& config, const EnvConfig& env) {
+  std::shared_ptr<const Env> proto = make_goal_env(env, "DDPG+HER");
+  const int64_t goal_dim = as_goal_env(*proto)->goal_dim();
   AgentRecipe r;
   r.num_envs = config.rollouts;
   r.observed_spaces = [goal_dim](const std::vector<Space>& views) { return observation_part_spaces(views, goal_dim); };

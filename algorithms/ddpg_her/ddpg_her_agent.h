@@ -136,6 +136,10 @@ class DdpgHerAgent : public Agent {
   std::map<std::string, double> period_;
 };
 
+// An instance of `env` for compute_reward; throws ConfigError naming `method`
+// unless the env is goal-conditioned.
+std::shared_ptr<const Env> make_goal_env(const EnvConfig& env, const std::string& method);
+
 // DDPG+HER agents for the methods composed over Agent
 // (model_free_trainers.cpp); throws ConfigError unless `env` is goal-conditioned.
 AgentRecipe ddpg_her_agent_recipe(const DdpgHerConfig& config, const EnvConfig& env);

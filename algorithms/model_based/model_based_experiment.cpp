@@ -187,7 +187,7 @@ json run_one(const Experiment& x, const std::string& method, int64_t seed, const
                   {"wall_time_s", loop.clock().seconds()},
                   {"eval_time_s", result.eval_seconds},
                   {"timing", trainer.timing()}};
-  if (result.status == RunLoopResult::Status::kDone) write_json_atomic(RunDir(dir).summary_file(), summary);
+  if (result.status == RunLoopResult::Status::kDone) write_json_atomic(loop.run_dir().summary_file(), summary);
   return summary;
 }
 

@@ -437,7 +437,7 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   PairResult out;
   out.stopped = result.status == RunLoopResult::Status::kStopped;
   if (out.stopped) return out;
-  const RunDir run(dir);
+  const RunDir& run = loop.run_dir();
   MultiViewLearner& learner = job->learner();
   pair_pictures(x, learner.model(), views, val, run);
   out.summary = {{"pair", learner.pair_name(1)},

@@ -152,7 +152,6 @@ WorldModelsResult run_world_models(const WorldModelsOptions& o, const WorldModel
   const int64_t eval_batch = context.eval_batch, eval_length = context.eval_length, latent_dim = context.latent_dim;
   const uint64_t seed = context.seed;
   const double logvar_threshold = context.logvar_threshold;
-  const RunDir run(dir);
   const auto dev = runtime_device();
   // Non-corresponding sampling: pooling needs no pairs, and it is what a
   // World Models agent fed several views would see.
@@ -182,6 +181,7 @@ WorldModelsResult run_world_models(const WorldModelsOptions& o, const WorldModel
   WorldModelsResult out;
   out.stopped = result.status == RunLoopResult::Status::kStopped;
   if (out.stopped) return out;
+  const RunDir& run = loop.run_dir();
   MultiViewModel& vae = job->vae();
   vae->eval();
   json per_view = json::object();

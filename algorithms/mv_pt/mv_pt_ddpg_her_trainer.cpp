@@ -45,10 +45,8 @@ EpisodeBuffer observation_parts(const EpisodeBuffer& full, const std::vector<int
 class MvPtDdpgHerTrainer : public Trainer {
  public:
   MvPtDdpgHerTrainer(const MvPtDdpgConfig& c, const TrainerContext& ctx)
-      : c_(c), ctx_(ctx), proto_(make_env(ctx.env.name, ctx.env.options)) {
+      : c_(c), ctx_(ctx), proto_(make_goal_env(ctx.env, "mv-pt-ddpg-her")) {
     const GoalEnv* g = as_goal_env(*proto_);
-    if (!g) throw ConfigError("env.name: mv-pt-ddpg-her needs a goal-conditioned env (parking), got \"" +
-                              ctx.env.name + "\"");
     auto vec = make_training_vec_env(ctx_.env, ViewSchedule::fixed(static_cast<int>(c.policy_view)), c.ddpg.rollouts);
     parts_ = observation_part_spaces(vec->view_spaces(), g->goal_dim());
     for (const auto& s : parts_) part_dims_.push_back(s.flat_size());
