@@ -36,6 +36,13 @@ void FlatAdam::rebind() {
   }
 }
 
+void FlatAdam::set_data_parallel(std::shared_ptr<DataParallelGroup> group) {
+  group_ = std::move(group);
+  if (!group_) return;
+  torch::NoGradGuard no_grad;
+  group_->broadcast(flat_, 0, "initial parameters");
+}
+
 double FlatAdam::clip_grad_norm(double max_norm) {
   const double norm = grad_.norm().item<double>();
   if (max_norm > 0 && norm > max_norm) grad_.mul_(max_norm / (norm + 1e-6));

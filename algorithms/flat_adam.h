@@ -6,11 +6,13 @@
 // (bias-corrected, no weight decay, no amsgrad).
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include <torch/torch.h>
 
 #include "core/checkpoint.h"
+#include "core/distributed.h"
 
 namespace mvrl {
 
@@ -33,6 +35,13 @@ class FlatAdam {
   void clip_grad_value(double max_value) { grad_.clamp_(-max_value, max_value); }
   void step();
 
+  // Data-parallel training: gradient_step() averages the flat gradient over
+  // the group's ranks (one all-reduce) before clipping, and the parameters
+  // start from rank 0's values (one broadcast, here).
+  void set_data_parallel(std::shared_ptr<DataParallelGroup> group);
+  DataParallelGroup* data_parallel() const { return group_.get(); }
+  torch::Tensor& flat_gradient() { return grad_; }
+
   double lr() const { return options_.lr; }
   void set_lr(double lr) { options_.lr = lr; }
   int64_t steps() const { return step_; }
@@ -49,6 +58,7 @@ class FlatAdam {
   FlatAdamOptions options_;
   torch::Tensor flat_, grad_, exp_avg_, exp_avg_sq_;
   int64_t step_ = 0;
+  std::shared_ptr<DataParallelGroup> group_;
 };
 
 }  // namespace mvrl

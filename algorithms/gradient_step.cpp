@@ -1,6 +1,7 @@
 #include "algorithms/gradient_step.h"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace mvrl {
@@ -29,12 +30,29 @@ void clear_gradients(torch::optim::Optimizer& optimizer) {
     for (auto& p : group.params())
       if (p.grad().defined()) p.mutable_grad().reset();
 }
+
+// Data-parallel: the ranks' gradients averaged, one all-reduce of the flat
+// buffer. A rank whose loss is not finite contributes NaN, so every rank
+// sees a non-finite norm and all stop at the same step (the decision is
+// agreed without a second collective).
+void average_gradients(FlatAdam& optimizer, bool finite_loss) {
+  DataParallelGroup* group = optimizer.data_parallel();
+  if (group == nullptr) return;
+  if (!finite_loss) optimizer.flat_gradient().fill_(std::numeric_limits<float>::quiet_NaN());
+  group->all_reduce_mean(optimizer.flat_gradient(), "the gradient");
+}
 }  // namespace
 
 double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip) {
-  check_finite(loss);
   optimizer.zero_grad();
-  loss.backward();
+  if (optimizer.data_parallel() == nullptr) {
+    check_finite(loss);
+    loss.backward();
+  } else {
+    const bool finite = std::isfinite(loss.item<double>());
+    if (finite) loss.backward();
+    average_gradients(optimizer, finite);
+  }
   if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
   const double norm = check_finite_norm(optimizer.clip_grad_norm(clip.max_norm));
   optimizer.step();
@@ -42,7 +60,8 @@ double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientCli
 }
 
 double gradient_step(FlatAdam& optimizer, double loss, GradientClip clip) {
-  check_finite(loss);
+  if (optimizer.data_parallel() == nullptr) check_finite(loss);
+  else average_gradients(optimizer, std::isfinite(loss));
   if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
   const double norm = check_finite_norm(optimizer.clip_grad_norm(clip.max_norm));
   optimizer.step();
@@ -60,20 +79,61 @@ double clip_gradients(const std::vector<torch::Tensor>& parameters, GradientClip
 }
 }  // namespace
 
+namespace {
+// Data-parallel: first the ranks agree whether every loss is finite (a rank
+// with a non-finite loss has no gradients, so the buffers would differ),
+// then every defined gradient of `sets` is averaged in one all-reduce.
+void average_gradients(const std::vector<const std::vector<torch::Tensor>*>& sets, bool finite_loss,
+                       DataParallelGroup& group) {
+  const double bad = group.sum(finite_loss ? 0.0 : 1.0, "whether every rank's loss is finite");
+  if (bad > 0)
+    throw NonFiniteLoss("non-finite loss on " + std::to_string(static_cast<int64_t>(bad)) +
+                        " data-parallel rank(s): stopping; the last good checkpoint is kept");
+  std::vector<torch::Tensor> grads;
+  for (const auto* set : sets)
+    for (const auto& p : *set)
+      if (p.grad().defined()) grads.push_back(p.grad());
+  if (grads.empty()) return;
+  std::vector<torch::Tensor> flat;
+  for (const auto& g : grads) flat.push_back(g.reshape({-1}));
+  torch::Tensor buffer = torch::cat(flat);
+  group.all_reduce_mean(buffer, "the gradient");
+  int64_t off = 0;
+  for (auto& g : grads) {
+    g.copy_(buffer.narrow(0, off, g.numel()).view(g.sizes()));
+    off += g.numel();
+  }
+}
+
+// backward(), or with `group` the data-parallel form of it.
+void backward(const torch::Tensor& loss, const std::vector<const std::vector<torch::Tensor>*>& sets,
+              DataParallelGroup* group) {
+  if (group == nullptr) {
+    check_finite(loss);
+    loss.backward();
+    return;
+  }
+  const bool finite = std::isfinite(loss.item<double>());
+  if (finite) loss.backward();
+  average_gradients(sets, finite, *group);
+}
+}  // namespace
+
 double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
-                     const std::vector<torch::Tensor>& parameters, GradientClip clip) {
-  check_finite(loss);
+                     const std::vector<torch::Tensor>& parameters, GradientClip clip, DataParallelGroup* group) {
   clear_gradients(optimizer);
-  loss.backward();
+  backward(loss, {&parameters}, group);
   const double norm = check_finite_norm(clip_gradients(parameters, clip));
   optimizer.step();
   return norm;
 }
 
-std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const torch::Tensor& loss) {
-  check_finite(loss);
+std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const torch::Tensor& loss,
+                                  DataParallelGroup* group) {
   for (const auto& part : parts) clear_gradients(*part.optimizer);
-  loss.backward();
+  std::vector<const std::vector<torch::Tensor>*> sets;
+  for (const auto& part : parts) sets.push_back(&part.parameters);
+  backward(loss, sets, group);
   std::vector<double> norms;
   for (const auto& part : parts) norms.push_back(check_finite_norm(clip_gradients(part.parameters, part.clip)));
   for (const auto& part : parts) part.optimizer->step();

@@ -20,8 +20,11 @@ struct GradientClip {
 
 // Returns the global gradient norm before clipping. Throws NonFiniteLoss
 // when the loss or the gradient norm is not finite, before any parameter moves.
+// `group`: data-parallel ranks; the gradients are averaged over them (one
+// all-reduce) before clipping, and a non-finite loss on any rank stops all.
 double gradient_step(torch::optim::Optimizer& optimizer, const torch::Tensor& loss,
-                     const std::vector<torch::Tensor>& parameters, GradientClip clip);
+                     const std::vector<torch::Tensor>& parameters, GradientClip clip,
+                     DataParallelGroup* group = nullptr);
 // The same with the flat-buffer Adam (the fast path for small networks).
 double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip);
 // The same when the caller has already written d loss / d parameters into
@@ -41,6 +44,7 @@ struct OptimizerPart {
   std::vector<torch::Tensor> parameters;
   GradientClip clip;
 };
-std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const torch::Tensor& loss);
+std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const torch::Tensor& loss,
+                                  DataParallelGroup* group = nullptr);
 
 }  // namespace mvrl

@@ -3,16 +3,20 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <csignal>
 #include <fstream>
+#include <thread>
 
 #include "algorithms/evaluation.h"
 #include "algorithms/trainer.h"
 #include "core/checkpoint.h"
 #include "core/device.h"
+#include "core/distributed.h"
 #include "core/plot.h"
 #include "core/run_dir.h"
 #include "core/run_loop.h"
 #include "core/signals.h"
+#include "core/worker_pool.h"
 
 namespace mvrl {
 
@@ -155,8 +159,10 @@ struct EvalRecord {
 // tested in every view every eval.every interactions.
 class PolicyLearningJob : public RunJob {
  public:
-  PolicyLearningJob(const Experiment& x, std::unique_ptr<Trainer> trainer, int64_t seed)
-      : x_(x), trainer_(std::move(trainer)), seed_(static_cast<uint64_t>(seed)) {}
+  // `evaluates` false: a data-parallel rank > 0, which only keeps rank 0's
+  // evaluation cadence (rank 0 tests, logs and decides "solved").
+  PolicyLearningJob(const Experiment& x, std::unique_ptr<Trainer> trainer, int64_t seed, bool evaluates = true)
+      : x_(x), trainer_(std::move(trainer)), seed_(static_cast<uint64_t>(seed)), evaluates_(evaluates) {}
 
   Trainer& trainer() { return *trainer_; }
   const EvalRecord& record() const { return record_; }
@@ -175,6 +181,7 @@ class PolicyLearningJob : public RunJob {
   std::string progress_note() const override { return note_; }
   std::string description() const override { return trainer_->description(); }
   std::string finish_note() const override {
+    if (!evaluates_) return "done (rank 0 evaluates)";
     return "eval " + (record_.last_eval.contains("mean") ? record_.last_eval["mean"].dump() : "-");
   }
   void save(CheckpointWriter& ck) override {
@@ -190,6 +197,7 @@ class PolicyLearningJob : public RunJob {
   const Experiment& x_;
   std::unique_ptr<Trainer> trainer_;
   uint64_t seed_;
+  bool evaluates_;
   EvalRecord record_;
   std::string note_;
 };
@@ -199,6 +207,11 @@ class PolicyLearningJob : public RunJob {
 // the resumed run evaluates again).
 bool PolicyLearningJob::evaluate(ScalarWriter& log, const RunClock& clock) {
   const int64_t step = trainer_->interactions();
+  if (!evaluates_) {
+    record_.last_eval_step = step;
+    record_.next_eval = (step / x_.eval.every + 1) * x_.eval.every;
+    return true;
+  }
   const int nv = static_cast<int>(x_.env.view_names.size());
   // Stochastic test policies draw from torch's generator: a stop in the
   // middle puts it back, so the checkpoint holds the state the evaluation
@@ -284,13 +297,23 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   options.total = x.total_interactions;
   options.checkpoint_every = x.checkpoint_every;
   options.checkpoint_minutes = x.checkpoint_minutes;
+  // Data-parallel: rank r > 0 keeps its shard of the state (its envs) in
+  // its own directory under the run's, and draws its own actions.
+  options.group = data_parallel_group();
+  const int rank = options.group ? options.group->rank() : 0;
+  if (rank > 0) {
+    options.dir = dir + "/rank_" + std::to_string(rank);
+    options.label += " rank " + std::to_string(rank);
+  }
   PolicyLearningJob* job = nullptr;
   RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
-    torch::manual_seed(static_cast<uint64_t>(seed));
+    torch::manual_seed(rank == 0 ? static_cast<uint64_t>(seed)
+                                 : derive_seed(static_cast<uint64_t>(seed), RngStream::kDataParallelRank,
+                                               static_cast<uint64_t>(rank)));
     ConfigReader section(x.method_sections.at(method), method);
     auto built = std::make_unique<PolicyLearningJob>(
         x, make_trainer(method, section, TrainerContext{x.env, static_cast<uint64_t>(seed), x.total_interactions}),
-        seed);
+        seed, /*evaluates=*/rank == 0);
     job = built.get();
     return built;
   });
@@ -298,6 +321,11 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   Trainer& trainer = job->trainer();
   const EvalRecord& record = job->record();
   RunOutcome out;
+  if (rank > 0) {  // rank 0 writes the run's summary
+    out.stopped = result.status == RunLoopResult::Status::kStopped;
+    out.failed = result.status == RunLoopResult::Status::kFailed;
+    return out;
+  }
   if (result.status == RunLoopResult::Status::kFailed) {
     // This seed stops here; its last good checkpoint stays for inspection.
     std::fprintf(stderr, "%s seed %lld: %s (at %lld interactions; last checkpoint: %s)\n", method.c_str(),
@@ -367,14 +395,132 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   return out;
 }
 
+std::string run_dir_of(const std::string& root, const std::string& method, int64_t seed) {
+  return root + "/" + method + "/seed_" + std::to_string(seed);
+}
+
+// Data-parallel training runs the PPO agents of "ppo" and "mv-mf" (DD-PPO,
+// PpoAgent::set_data_parallel) and the DDPG+HER agents of "ddpg-her" and
+// "mv-mf-ddpg-her" (DdpgHerAgent::set_data_parallel).
+void check_data_parallel(const Experiment& x, const ExperimentArgs& args, const DistributedOptions& dist) {
+  const std::string world = "WORLD_SIZE=" + std::to_string(dist.world_size);
+  if (args.jobs > 1)
+    throw std::invalid_argument("--jobs runs separate runs as processes; " + world +
+                                " makes processes ranks of one run: use one or the other");
+  for (const auto& m : x.methods)
+    if (m != "ppo" && m != "mv-mf" && m != "ddpg-her" && m != "mv-mf-ddpg-her")
+      throw std::invalid_argument("methods: \"" + m + "\" has no data-parallel training (" + world +
+                                  "); it runs \"ppo\", \"mv-mf\", \"ddpg-her\" and \"mv-mf-ddpg-her\" "
+                                  "(--set 'methods=[\"ppo\"]')");
+}
+
+// A data-parallel rank > 0: the same runs as rank 0, in lockstep with it
+// (each run's collectives), keeping its shard in <run>/rank_<r>/. Rank 0
+// holds the lock, writes the configs and summaries and aggregates.
+int run_data_parallel_rank(const Experiment& x, const std::string& root, bool resume) {
+  data_parallel_group()->barrier("the run directory opened by rank 0");
+  install_stop_handler();
+  for (const auto& m : x.methods)
+    for (int64_t s : x.seeds) {
+      const std::string dir = run_dir_of(root, m, s);
+      // Rank 0 says which runs an earlier session finished (it holds their summaries).
+      if (data_parallel_group()->from_main(0.0, "which runs are done") > 0) continue;
+      const RunOutcome o = run_one(x, m, s, dir, resume);
+      if (o.stopped) return 130;
+    }
+  return 0;
+}
+
+// One run of a --jobs parent, in its own process: the parent holds the run
+// directory's lock and has written config.json. Exits 0 when the run is done
+// or failed on a non-finite loss (its summary.json says which), 130 when stopped.
+int run_worker(const Experiment& x, const std::string& root, const std::string& which) {
+  const size_t colon = which.rfind(':');
+  const std::string method = colon == std::string::npos ? "" : which.substr(0, colon);
+  if (std::find(x.methods.begin(), x.methods.end(), method) == x.methods.end())
+    throw std::invalid_argument("--worker " + which + ": expected METHOD:SEED with a method of the config");
+  const int64_t seed = parse_int_flag("--worker", which.substr(colon + 1), INT64_MIN, INT64_MAX);
+  if (std::find(x.seeds.begin(), x.seeds.end(), seed) == x.seeds.end())
+    throw std::invalid_argument("--worker " + which + ": seed " + std::to_string(seed) + " is not in the config's seeds");
+  install_stop_handler();
+  stop_with_parent();
+  const RunOutcome o = run_one(x, method, seed, run_dir_of(root, method, seed), /*resume=*/true);
+  return o.stopped ? 130 : 0;
+}
+
+// --jobs: every run without a summary.json, as a child process of this
+// executable (run_worker), at most `jobs` at a time. The caller then
+// aggregates from the runs' summary.json files, as a resumed run does, so
+// the experiment's summary and plots are those of a serial run.
+int run_in_parallel(const Experiment& x, const std::string& root, int jobs) {
+  std::vector<WorkerTask> tasks;
+  const std::string exe = self_executable();
+  for (const auto& m : x.methods)
+    for (int64_t s : x.seeds) {
+      const std::string dir = run_dir_of(root, m, s);
+      if (fs::exists(dir + "/summary.json")) continue;
+      fs::create_directories(dir);
+      tasks.push_back({m + " seed " + std::to_string(s),
+                       {exe, "--resume", root, "--worker", m + ":" + std::to_string(s)},
+                       dir + "/worker.log"});
+    }
+  if (tasks.empty()) return 0;
+  const unsigned cores = std::thread::hardware_concurrency();
+  const int parallel = std::min<int>(jobs, static_cast<int>(tasks.size()));
+  if (cores > 0 && static_cast<unsigned>(parallel * x.threads) > cores)
+    std::fprintf(stderr, "warning: --jobs %d x threads %d = %d threads on %u cores: the runs will slow each other "
+                 "(set \"threads\" to %u or fewer)\n", parallel, x.threads, parallel * x.threads, cores,
+                 std::max(1u, cores / static_cast<unsigned>(parallel)));
+  std::fprintf(stderr, "%zu run(s), %d at a time; each run's output is in its worker.log\n", tasks.size(), parallel);
+  size_t done = 0;
+  WorkerEvents events;
+  events.started = [&](size_t i) {
+    std::fprintf(stderr, "[jobs] started %s (%s)\n", tasks[i].label.c_str(), tasks[i].log_file.c_str());
+  };
+  events.finished = [&](size_t i, const WorkerOutcome& o) {
+    ++done;
+    std::fprintf(stderr, "[jobs %zu/%zu] %s: %s%s\n", done, tasks.size(), tasks[i].label.c_str(), o.describe().c_str(),
+                 o.ok() ? "" : ("; last line of its log: " + last_line_of(tasks[i].log_file)).c_str());
+  };
+  events.poll = [&](const std::vector<size_t>& running) {
+    for (size_t i : running)
+      std::fprintf(stderr, "[jobs] %s: %s\n", tasks[i].label.c_str(), last_line_of(tasks[i].log_file).c_str());
+  };
+  const std::vector<WorkerOutcome> outcomes = run_workers(tasks, jobs, events);
+  int stopped = 0, broken = 0;
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    if (!outcomes[i].started || outcomes[i].exit_code == 130 || outcomes[i].signal == SIGTERM) ++stopped;
+    else if (!outcomes[i].ok()) ++broken;
+  }
+  if (broken > 0) {
+    std::fprintf(stderr, "%d run(s) ended with an error (see their worker.log); the others are kept: continue with "
+                 "--resume %s\n", broken, root.c_str());
+    return 1;
+  }
+  if (stopped > 0) {
+    std::fprintf(stderr, "stopped (%d run(s) not finished); continue with: --resume %s\n", stopped, root.c_str());
+    return 130;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int run_policy_learning(const ExperimentArgs& args) {
   json config = load_experiment_config(args);
   Experiment x = read_experiment(config);
+  const DistributedOptions dist = distributed_options_from_env();
+  // A data-parallel rank's device is its machine's LOCAL_RANK-th GPU.
+  if (dist.world_size > 1 && x.device == "cuda") x.device = "cuda:" + std::to_string(dist.local_rank);
   init_runtime(x.threads, x.device);
 
   const std::string root = !args.resume.empty() ? args.resume : (!args.out.empty() ? args.out : "runs/" + x.name);
+  if (dist.world_size > 1) check_data_parallel(x, args, dist);
+  if (dist.world_size > 1 && !args.check) {
+    std::fprintf(stderr, "data-parallel: rank %d of %d, joining %s:%d\n", dist.rank, dist.world_size,
+                 dist.master_addr.c_str(), dist.master_port);
+    set_data_parallel_group(DataParallelGroup::connect(dist));
+  }
   // Build every method once now, so a bad method section fails before any run starts.
   for (const auto& m : x.methods) {
     ConfigReader section(x.method_sections.at(m), m);
@@ -386,13 +532,21 @@ int run_policy_learning(const ExperimentArgs& args) {
                 x.seeds.size(), static_cast<long long>(x.total_interactions));
     return 0;
   }
+  if (!args.worker.empty()) return run_worker(x, root, args.worker);
+  if (dist.world_size > 1 && dist.rank > 0) return run_data_parallel_rank(x, root, !args.resume.empty());
   const auto lock = open_run_dir(root, !args.resume.empty(), args.overwrite);
   install_stop_handler();
   RunDir top(root);
   write_json_atomic(top.config_file(), x.resolved);
+  // The other ranks write under the run directory only once it is opened (and, with --overwrite, emptied).
+  if (const auto group = data_parallel_group()) group->barrier("the run directory opened by rank 0");
   std::fprintf(stderr, "%s: %zu method(s) x %zu seed(s), %lld interactions each, %zu views, writing %s\n",
                x.name.c_str(), x.methods.size(), x.seeds.size(), static_cast<long long>(x.total_interactions),
                x.env.view_names.size(), root.c_str());
+  if (args.jobs > 1) {
+    const int rc = run_in_parallel(x, root, args.jobs);
+    if (rc != 0) return rc;
+  }
 
   json summary = {{"name", x.name}, {"methods", json::object()}};
   std::vector<std::string> run_dirs;
@@ -401,9 +555,12 @@ int run_policy_learning(const ExperimentArgs& args) {
   for (const auto& m : x.methods) {
     json finals = json::array(), successes = json::array(), failed = json::array();
     for (int64_t s : x.seeds) {
-      const std::string dir = root + "/" + m + "/seed_" + std::to_string(s);
+      const std::string dir = run_dir_of(root, m, s);
       json run_summary;
-      if (!args.resume.empty() && fs::exists(dir + "/summary.json")) {
+      // Done before: by an earlier session (--resume) or by a --jobs worker just now.
+      const bool done = (!args.resume.empty() || args.jobs > 1) && fs::exists(dir + "/summary.json");
+      if (const auto group = data_parallel_group()) (void)group->from_main(done ? 1.0 : 0.0, "which runs are done");
+      if (done) {
         run_summary = load_json_file(dir + "/summary.json");
       } else {
         RunOutcome o = run_one(x, m, s, dir, !args.resume.empty());

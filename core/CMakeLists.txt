@@ -2,6 +2,7 @@ add_library(mvrl_core STATIC
   cli.cpp
   config.cpp
   checkpoint.cpp
+  distributed.cpp
   plot.cpp
   progress.cpp
   resume.cpp
@@ -11,8 +12,17 @@ add_library(mvrl_core STATIC
   runtime.cpp
   scalars.cpp
   signals.cpp
+  worker_pool.cpp
 )
 add_library(mvrl::core ALIAS mvrl_core)
 target_include_directories(mvrl_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(mvrl_core PUBLIC mvrl::torch nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS})
+# c10d's ProcessGroupGloo (core/distributed.cpp) needs gloo's headers and library: Debian's libgloo-dev.
+find_path(MVRL_GLOO_INCLUDE gloo/allreduce.h)
+find_library(MVRL_GLOO_LIBRARY gloo)
+if(NOT MVRL_GLOO_INCLUDE OR NOT MVRL_GLOO_LIBRARY)
+  message(FATAL_ERROR "gloo not found (data-parallel training on c10d needs it): apt-get install libgloo-dev")
+endif()
+target_include_directories(mvrl_core SYSTEM PRIVATE ${MVRL_GLOO_INCLUDE})
+target_link_libraries(mvrl_core PUBLIC mvrl::torch nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
+                      PRIVATE ${MVRL_GLOO_LIBRARY})
 mvrl_reuse_torch_pch(mvrl_core)

@@ -50,7 +50,7 @@ json parse_key_values(const std::vector<std::string>& assignments, const std::st
   return out;
 }
 
-ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage) {
+ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage, bool parallel_runs) {
   ExperimentArgs a;
   const std::string see = " (see --help)";
   for (int i = 1; i < argc; ++i) {
@@ -74,6 +74,10 @@ ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& u
       a.overwrite = true;
     } else if (arg == "--check") {
       a.check = true;
+    } else if (parallel_runs && (arg == "--jobs" || arg == "-j")) {
+      a.jobs = static_cast<int>(parse_int_flag(arg, value(arg), 1, 256));
+    } else if (parallel_runs && arg == "--worker") {
+      a.worker = value(arg);
     } else if (!arg.empty() && arg[0] == '-') {
       throw std::invalid_argument("unknown option " + arg + see);
     } else if (a.config_file.empty()) {
@@ -88,6 +92,8 @@ ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& u
     throw std::invalid_argument("--resume RUN_DIR continues the run's own config.json; drop " + a.config_file + see);
   if (!a.resume.empty() && (!a.out.empty() || a.overwrite))
     throw std::invalid_argument("--resume RUN_DIR writes into RUN_DIR; --out and --overwrite are for fresh runs" + see);
+  if (!a.worker.empty() && a.resume.empty())
+    throw std::invalid_argument("--worker is internal to --jobs: it runs one run of a run directory given by --resume" + see);
   if (a.overwrite && a.out.empty() && a.config_file.empty())
     throw std::invalid_argument("--overwrite needs a fresh run (CONFIG)" + see);
   return a;

@@ -17,11 +17,14 @@ struct ExperimentArgs {
   std::string resume;                  // run directory to continue
   bool overwrite = false;              // a fresh run may replace the run directory's old contents
   bool check = false;                  // read the config, build everything, exit without running
+  int jobs = 1;                        // independent runs (method x seed) at once, one process each
+  std::string worker;                  // internal: "METHOD:SEED", one run of --jobs (the parent holds the lock)
 };
 
 // Throws std::invalid_argument naming the bad flag (one line); "--help"
 // prints usage and exits 0.
-ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage);
+// `parallel_runs`: the executable takes --jobs (and the internal --worker).
+ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage, bool parallel_runs = false);
 
 // The config file with every --set applied (for --resume: the run's saved
 // config.json, then the overrides).

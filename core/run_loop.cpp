@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "core/checkpoint.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "core/progress.h"
 #include "core/resume.h"
@@ -23,6 +24,7 @@ void RunLoop::checkpoint() {
   job_->save(ck);
   ck.add_json("wall_time", clock_.seconds());
   ck.add_torch_rng();
+  if (options_.group) ck.add_json("data_parallel_world_size", options_.group->world_size());
   add_scalars_position(ck, *log_);
   last_checkpoint_ = run.checkpoints_dir() + "/ckpt_" + std::to_string(job_->progress()) + ".pt";
   ck.save(last_checkpoint_);
@@ -41,6 +43,13 @@ RunLoopResult RunLoop::run() {
         auto ck = std::make_unique<CheckpointReader>(file, options_.kind);
         job_->load(*ck);
         wall_before = ck->has("json.wall_time") ? ck->json_value("wall_time").get<double>() : 0.0;
+        const int64_t world = options_.group ? options_.group->world_size() : 1;
+        const int64_t saved = ck->has("json.data_parallel_world_size")
+                                  ? ck->json_value("data_parallel_world_size").get<int64_t>()
+                                  : 1;
+        if (saved != world)
+          throw CheckpointError("written by a run of " + std::to_string(saved) + " data-parallel rank(s); this run has " +
+                                std::to_string(world) + " (resume with the same WORLD_SIZE)");
         ck->restore_torch_rng();
         loaded = std::move(ck);
       });
@@ -53,6 +62,18 @@ RunLoopResult RunLoop::run() {
                  static_cast<long long>(job_->progress()), options_.unit.c_str());
   } else if (!options_.config.is_null() && (!options_.resume || !path_exists(run.config_file()))) {
     write_json_atomic(run.config_file(), options_.config);
+  }
+  if (options_.group) {
+    // Every rank must continue from the same step: a rank killed between
+    // two ranks' checkpoints leaves them one checkpoint apart.
+    const double here = static_cast<double>(job_->progress());
+    const double main = options_.group->from_main(here, "the resumed step");
+    if (options_.group->any(here != main, "the resumed step"))
+      throw std::runtime_error("the data-parallel ranks resumed from different checkpoints (rank 0 at " +
+                               std::to_string(static_cast<int64_t>(main)) + "; rank " +
+                               std::to_string(options_.group->rank()) + " at " +
+                               std::to_string(static_cast<int64_t>(here)) +
+                               "); remove the newer checkpoints so every rank has the same newest one");
   }
   log_ = std::make_unique<ScalarWriter>(run.scalars_file(), /*append=*/!latest.empty());
   out.resumed_from = job_->progress();
@@ -67,7 +88,8 @@ RunLoopResult RunLoop::run() {
   // checkpoint was written, so nothing is repeated or skipped.
   try {
     while (true) {
-      if (stop_requested()) {
+      const bool stop = options_.group ? options_.group->any(stop_requested(), "the stop decision") : stop_requested();
+      if (stop) {
         stopped = true;
         break;
       }
@@ -75,7 +97,9 @@ RunLoopResult RunLoop::run() {
         const double e0 = clock_.session_seconds();
         const bool complete = job_->evaluate(*log_, clock_);
         out.eval_seconds += clock_.session_seconds() - e0;
-        if (!complete) {
+        // Interrupted by a stop. Data-parallel ranks finish the iteration
+        // (its collectives) and stop together at the next agreement.
+        if (!complete && !options_.group) {
           stopped = true;
           break;
         }
@@ -86,7 +110,9 @@ RunLoopResult RunLoop::run() {
       }
       progress.update(job_->progress(), job_->progress_note());
       // (The last checkpoint comes after the loop, whatever the schedule says.)
-      if (options_.checkpoints && !job_->evaluation_due() && !job_->finished() && schedule.due(job_->progress())) {
+      bool due = options_.checkpoints && !job_->evaluation_due() && !job_->finished() && schedule.due(job_->progress());
+      if (options_.group) due = options_.group->from_main(due ? 1.0 : 0.0, "the checkpoint decision") > 0;
+      if (due) {
         checkpoint();
         schedule.written(job_->progress());
       }

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/distributed.h"
 #include "core/run_dir.h"
 
 namespace mvrl {
@@ -81,6 +82,12 @@ struct RunLoopOptions {
   int64_t checkpoint_every = 0;
   double checkpoint_minutes = 10;
   size_t keep_checkpoints = 2;
+  // Data-parallel training: every rank runs this loop over its own job and
+  // directory (rank r > 0: its shard of the state). The ranks agree on each
+  // stop and each checkpoint (rank 0's schedule decides), so their
+  // checkpoints are of the same steps, and check on resume that they
+  // resumed from the same one. Null: a process of its own.
+  std::shared_ptr<DataParallelGroup> group;
 };
 
 struct RunLoopResult {

@@ -58,10 +58,10 @@ void VecEnv::write_obs(VecObs& out, int i, const MultiViewObs& o) const {
   out.active.data_ptr<int64_t>()[i] = o.active;
 }
 
-VecObs VecEnv::reset(uint64_t seed) {
+VecObs VecEnv::reset(uint64_t seed, int64_t first_index) {
   VecObs out = allocate();
   pool_.parallel_for(num_envs(), [&](int i) {
-    write_obs(out, i, envs_[static_cast<size_t>(i)]->reset(derive_seed(seed, static_cast<uint64_t>(i))));
+    write_obs(out, i, envs_[static_cast<size_t>(i)]->reset(derive_seed(seed, static_cast<uint64_t>(first_index + i))));
     returns_[static_cast<size_t>(i)] = 0.0;
     lengths_[static_cast<size_t>(i)] = 0;
   });

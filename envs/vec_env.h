@@ -44,9 +44,11 @@ class VecEnv {
   // threads <= 1 steps the envs on the calling thread.
   VecEnv(const MultiViewEnvFactory& factory, int num_envs, int threads = 1);
 
-  // Env i is seeded with derive_seed(seed, i): the same numbers as a single
-  // env reset(derive_seed(seed, i)) and stepped alone.
-  VecObs reset(uint64_t seed);
+  // Env i is seeded with derive_seed(seed, first_index + i): the same numbers
+  // as a single env reset(derive_seed(seed, first_index + i)) and stepped
+  // alone. A data-parallel rank's envs continue the numbering of the ranks
+  // before it, so the ranks together step the envs of a one-process run.
+  VecObs reset(uint64_t seed, int64_t first_index = 0);
   // actions: int64 [N] (or [N, 1]) for a Discrete action space, float [N, A] for a Box.
   VecStep step(const torch::Tensor& actions);
 

@@ -14,9 +14,11 @@ void ObsNormalizerImpl::reset() {
 void ObsNormalizerImpl::update(const torch::Tensor& batch) {
   torch::NoGradGuard no_grad;
   const auto x = batch.to(torch::kFloat64).reshape({-1, options.dim()});
-  const auto b_mean = x.mean(0);
-  const auto b_var = x.var(0, /*unbiased=*/false);
-  const double n = static_cast<double>(x.size(0));
+  update_moments(static_cast<double>(x.size(0)), x.mean(0), x.var(0, /*unbiased=*/false));
+}
+
+void ObsNormalizerImpl::update_moments(double n, const torch::Tensor& b_mean, const torch::Tensor& b_var) {
+  torch::NoGradGuard no_grad;
   const auto delta = b_mean - mean;
   const auto total = count + n;
   const auto new_mean = mean + delta * n / total;

@@ -19,6 +19,9 @@ class ObsNormalizerImpl : public torch::nn::Cloneable<ObsNormalizerImpl> {
   explicit ObsNormalizerImpl(ObsNormalizerOptions options);
   void reset() override;
   void update(const torch::Tensor& batch);  // batch [B, dim]
+  // The same from a batch's size and (float64) mean and biased variance:
+  // data-parallel ranks merge their batches' moments first.
+  void update_moments(double n, const torch::Tensor& batch_mean, const torch::Tensor& batch_var);
   torch::Tensor normalize(const torch::Tensor& x) const;
 
   ObsNormalizerOptions options;

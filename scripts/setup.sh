@@ -14,6 +14,7 @@ MVRL_PACKAGES=(
   libopenblas0-openmp   # without it LibTorch's matrix products are ~30x slower
   libeigen3-dev libbullet-dev libopencv-dev nlohmann-json3-dev catch2
   gnuplot-nox
+  libgloo-dev           # c10d's ProcessGroupGloo: data-parallel training (core/distributed.cpp)
 )
 
 mvrl_install_packages() {

@@ -13,6 +13,7 @@ add_executable(mvrl_tests
   test_cartpole.cpp
   test_config.cpp
   test_ddpg_her.cpp
+  test_distributed.cpp
   test_elbo.cpp
   test_extension.cpp
   test_experiment.cpp
@@ -23,6 +24,7 @@ add_executable(mvrl_tests
   test_multi_view_model.cpp
   test_multi_view_training.cpp
   test_mvm_analysis.cpp
+  test_parallel_runs.cpp
   test_parking.cpp
   test_mv_pt.cpp
   test_pendulum.cpp

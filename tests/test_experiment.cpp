@@ -9,9 +9,12 @@
 #include "core/run_dir.h"
 #include "core/scalars.h"
 #include "core/signals.h"
+#include "run_compare.h"
 #include "test_helpers.h"
 
 using namespace mvrl;
+using mvrl_test::rows_without_wall_time;
+using mvrl_test::summary_without_timing;
 
 namespace {
 
@@ -33,11 +36,6 @@ std::string write_config(const std::string& dir, json overrides = json::object()
   return f;
 }
 
-std::vector<std::string> rows_without_wall_time(const std::string& file) {
-  std::vector<std::string> out;
-  for (const auto& r : read_scalars(file)) out.push_back(std::to_string(r.step) + "," + r.tag + "," + std::to_string(r.value));
-  return out;
-}
 
 ExperimentArgs args_for(const std::string& config, const std::string& out) {
   ExperimentArgs a;
@@ -57,13 +55,6 @@ std::string read_file(const std::string& f) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
-// summary.json without what depends on the clock.
-json summary_without_timing(const std::string& file) {
-  json s = load_json_file(file);
-  for (const char* k : {"wall_time_s", "eval_time_s", "training_interactions_per_s", "timing", "solved_at_wall_time_s"})
-    s.erase(k);
-  return s;
-}
 
 // Test methods around "random": "random-stop" asks the run to stop (as a
 // signal would) once seed `g_stop.seed` reaches `g_stop.at` interactions, in

@@ -6,18 +6,11 @@
 #include "algorithms/ppo/ppo_fused.h"
 #include "algorithms/rl_math.h"
 #include "algorithms/trainer_support.h"
+#include "ppo_test_access.h"
 #include "test_helpers.h"
 
 using namespace mvrl;
 
-namespace mvrl {
-// One PpoAgent::update() on a rollout collected once, for both update paths.
-struct PpoAgentTestAccess {
-  static PpoAgent::Rollout collect(PpoAgent& a, ScalarWriter& log) { return a.collect(log, 0); }
-  static PpoStats update(PpoAgent& a, const PpoAgent::Rollout& r) { return a.update(r); }
-  static ActorCritic& model(PpoAgent& a) { return a.model_; }
-};
-}  // namespace mvrl
 
 namespace {
 

@@ -89,6 +89,40 @@ DdpgHerAgent::DdpgHerAgent(const DdpgHerConfig& c, ObservationAdapter adapter, s
   buffer_ = std::make_unique<HerReplayBuffer>(capacity, stored_adapter().dim(), goal_dim_, action_dim_);
   obs_ = env_->reset(seed);
   pending_.resize(static_cast<size_t>(env_->num_envs()));
+  if (auto group = data_parallel_group()) set_data_parallel(std::move(group), seed);
+}
+
+void DdpgHerAgent::set_data_parallel(std::shared_ptr<DataParallelGroup> group, uint64_t seed) {
+  group_ = std::move(group);
+  world_ = group_ ? group_->world_size() : 1;
+  actor_opt_->set_data_parallel(group_);  // rank 0's parameters on every rank
+  critic_opt_->set_data_parallel(group_);
+  if (!group_) return;
+  {
+    torch::NoGradGuard no_grad;
+    polyak_update(*actor_target_, *actor_, 0.0);  // a copy
+    polyak_update(*critic_target_, *critic_, 0.0);
+  }
+  obs_ = env_->reset(seed, static_cast<int64_t>(group_->rank()) * env_->num_envs());
+  pending_.assign(static_cast<size_t>(env_->num_envs()), Pending{});
+}
+
+void DdpgHerAgent::merge_normalizer(ObsNormalizer& norm, std::vector<torch::Tensor>& rows, const char* what) {
+  const int64_t d = norm->options.dim();
+  torch::Tensor m = torch::zeros({1 + 2 * d}, torch::kFloat64);
+  if (!rows.empty()) {
+    const torch::Tensor x = torch::cat(rows).to(torch::kCPU, torch::kFloat64).reshape({-1, d});
+    m[0] = static_cast<double>(x.size(0));
+    m.slice(0, 1, 1 + d).copy_(x.sum(0));
+    m.slice(0, 1 + d).copy_((x * x).sum(0));
+  }
+  rows.clear();
+  group_->all_reduce_sum(m, what);
+  const double n = m[0].item<double>();
+  if (n <= 0) return;
+  const torch::Tensor mean = m.slice(0, 1, 1 + d) / n;
+  const torch::Tensor var = (m.slice(0, 1 + d) / n - mean * mean).clamp_min(0.0);
+  norm->update_moments(n, mean.to(norm->mean.device()), var.to(norm->mean.device()));
 }
 
 torch::Tensor DdpgHerAgent::input(const torch::Tensor& obs, const torch::Tensor& goal) const {
@@ -144,8 +178,15 @@ void DdpgHerAgent::finish_episode(int env, double success) {
                torch::stack(p.goal), torch::stack(p.action)};
   buffer_->store_episode(e);
   // The normalisers see what updates will see: observations, and goals both desired and achieved.
-  obs_norm_->update(features(e.obs).clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device()));
-  goal_norm_->update(torch::cat({e.goal, e.achieved_next}).clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device()));
+  torch::Tensor obs_rows = features(e.obs).clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device());
+  torch::Tensor goal_rows = torch::cat({e.goal, e.achieved_next}).clamp(-config_.clip_obs, config_.clip_obs).to(runtime_device());
+  if (group_) {  // merged with the other ranks' at the end of the cycle
+    obs_norm_rows_.push_back(obs_rows);
+    goal_norm_rows_.push_back(goal_rows);
+  } else {
+    obs_norm_->update(obs_rows);
+    goal_norm_->update(goal_rows);
+  }
   period_["episodes"] += 1;
   period_["success"] += success > 0 ? 1.0 : 0.0;
   period_["episode_length"] += static_cast<double>(p.obs.size());
@@ -193,7 +234,13 @@ int64_t DdpgHerAgent::iterate(ScalarWriter& log, int64_t step_base) {
     for (int64_t t = 0; t < steps_per_cycle_; ++t) collect_step();
   }
   const auto t1 = clock::now();
-  if (buffer_->size() > 0) {
+  bool ready = buffer_->size() > 0;
+  if (group_) {
+    merge_normalizer(obs_norm_, obs_norm_rows_, "the observation normaliser's new statistics");
+    merge_normalizer(goal_norm_, goal_norm_rows_, "the goal normaliser's new statistics");
+    ready = !group_->any(!ready, "whether every buffer holds an episode");  // the ranks update together
+  }
+  if (ready) {
     for (int64_t k = 0; k < config_.batches; ++k) {
       for (const auto& [name, v] : update()) period_[name] += v;
       period_["updates"] += 1;

@@ -22,6 +22,7 @@
 #include "core/scalars.h"
 #include "envs/registry.h"
 #include "models/mlp.h"
+#include "core/distributed.h"
 #include "models/normalizer.h"
 
 namespace mvrl {
@@ -78,8 +79,16 @@ class DdpgHerAgent : public Agent {
   int64_t iterate(ScalarWriter& log, int64_t step_base) override;
   int64_t interactions() const override { return cycles_ * interactions_per_cycle(); }
 
+  // Data-parallel, as Baselines' HER with MPI: this agent is one rank of
+  // `group`, with its own envs (its own `rollouts`, seeded as envs rank * N
+  // ... of a one-process run) and its own buffer; the ranks average
+  // gradients and merge the normalisers' new statistics once per cycle, so
+  // every rank holds the same networks. interactions() counts every rank's.
+  // The constructor joins data_parallel_group() when one is set.
+  void set_data_parallel(std::shared_ptr<DataParallelGroup> group, uint64_t seed);
+
   Policy& policy() override { return policy_; }
-  int64_t interactions_per_cycle() const { return steps_per_cycle_ * env_->num_envs(); }
+  int64_t interactions_per_cycle() const { return steps_per_cycle_ * env_->num_envs() * world_; }
   const HerReplayBuffer& buffer() const { return *buffer_; }
   int64_t updates() const { return updates_; }
   double rollout_seconds() const { return rollout_seconds_; }
@@ -112,6 +121,8 @@ class DdpgHerAgent : public Agent {
   torch::Tensor features(const torch::Tensor& rows) const { return replay_ ? replay_->encode(rows) : rows; }
   void collect_step();
   void finish_episode(int env, double success);
+  // Data-parallel: the cycle's normaliser inputs of every rank, merged.
+  void merge_normalizer(ObsNormalizer& norm, std::vector<torch::Tensor>& rows, const char* what);
 
   DdpgHerConfig config_;
   ObservationAdapter adapter_;
@@ -134,6 +145,10 @@ class DdpgHerAgent : public Agent {
   double rollout_seconds_ = 0, update_seconds_ = 0;
   // Sums over the current logging period (saved, so a resumed log is identical).
   std::map<std::string, double> period_;
+  std::shared_ptr<DataParallelGroup> group_;
+  int64_t world_ = 1;
+  // Data-parallel: this cycle's normaliser inputs, merged at its end (empty between cycles).
+  std::vector<torch::Tensor> obs_norm_rows_, goal_norm_rows_;
 };
 
 // An instance of `env` for compute_reward; throws ConfigError naming `method`

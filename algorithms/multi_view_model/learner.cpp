@@ -143,7 +143,7 @@ std::vector<double> MultiViewLearner::step_memory_and_views(const torch::Tensor&
   const auto norms = gradient_step(
       {OptimizerPart{memory_optimizer_.get(), memory_parameters_, GradientClip{0.0, options_.memory_clip_value}},
        OptimizerPart{view_optimizer_.get(), view_parameters_, GradientClip{options_.view_clip_norm, 0.0}}},
-      total);
+      total, group_.get());
   set_lr(*memory_optimizer_,
          (memory_lr() - options_.memory_lr_min) * options_.memory_lr_decay + options_.memory_lr_min);
   return norms;
@@ -190,7 +190,8 @@ LearnerStats MultiViewLearner::reconstruction_update(const MultiViewBatch& input
     total = total.defined() ? total + loss : loss;
   }
   stats["grad_norm/reconstruction_views"] =
-      gradient_step(*view_optimizer_, total, view_parameters_, GradientClip{options_.view_clip_norm, 0.0});
+      gradient_step(*view_optimizer_, total, view_parameters_, GradientClip{options_.view_clip_norm, 0.0},
+                    group_.get());
   ++reconstruction_updates_;
   return stats;
 }
@@ -214,6 +215,23 @@ torch::Tensor MultiViewLearner::alignment_term(const MultiViewBatch& batch, int6
 }
 
 void MultiViewLearner::refresh_reference() { reference_->refresh(*model_->view_module(0)); }
+
+void MultiViewLearner::set_data_parallel(std::shared_ptr<DataParallelGroup> group) {
+  group_ = std::move(group);
+  if (!group_) return;
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> params = model_->parameters();
+  std::vector<torch::Tensor> flat;
+  for (const auto& p : params) flat.push_back(p.detach().reshape({-1}));
+  torch::Tensor buffer = torch::cat(flat);
+  group_->broadcast(buffer, 0, "the multi-view model's initial parameters");
+  int64_t off = 0;
+  for (auto& p : params) {
+    p.copy_(buffer.narrow(0, off, p.numel()).view(p.sizes()));
+    off += p.numel();
+  }
+  refresh_reference();
+}
 
 LearnerStats MultiViewLearner::iteration(const MultiViewSource& source) {
   const int64_t p = options_.prediction_minibatches, r = options_.reconstruction_minibatches;

@@ -31,6 +31,7 @@
 #include "algorithms/multi_view_model/losses.h"
 #include "core/checkpoint.h"
 #include "core/config.h"
+#include "core/distributed.h"
 #include "models/multi_view_model.h"
 
 namespace mvrl {
@@ -104,6 +105,12 @@ class MultiViewLearner {
   LearnerStats elbo_update(const MultiViewBatch& batch);
   void refresh_reference();
 
+  // Data-parallel minibatches: this learner is one rank of `group`; each
+  // rank passes its shard of every minibatch (equal sizes), the gradients
+  // are averaged over ranks before clipping, and the model starts from
+  // rank 0's parameters (broadcast here), so every rank holds the same model.
+  void set_data_parallel(std::shared_ptr<DataParallelGroup> group);
+
   // Validation on a corresponding batch, no gradients: L_t and L_pt for every
   // pair (view 0, view i), i >= 1, plus L_r and L_p of every view.
   LearnerStats validate(const MultiViewBatch& batch) const;
@@ -148,6 +155,7 @@ class MultiViewLearner {
   std::unique_ptr<torch::optim::Adam> memory_optimizer_, view_optimizer_;
   std::vector<torch::Tensor> memory_parameters_, view_parameters_;
   int64_t iterations_ = 0, prediction_updates_ = 0, reconstruction_updates_ = 0;
+  std::shared_ptr<DataParallelGroup> group_;
 };
 
 }  // namespace mvrl

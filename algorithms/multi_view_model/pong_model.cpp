@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "algorithms/gradient_step.h"
+#include "core/distributed.h"
 #include "algorithms/multi_view_model/analysis.h"
 #include "algorithms/multi_view_model/learner.h"
 #include "algorithms/multi_view_model/world_models.h"
@@ -479,13 +480,23 @@ double peak_rss_mib() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
+// Data-parallel (data_parallel_group() set): each rank steps on its shard of
+// every minibatch (learner.batch / world sequences of its own) and the times
+// are the slowest rank's; rank 0 writes benchmark.json.
 int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> train, const RunDir& top) {
   const std::string partner = x.partners.front();
   pong::SequenceLoader loader(train, {"original", partner}, x.corresponding);
-  Rng rng(derive_seed(x.seed, RngStream::kPongBenchmark));
+  const auto group = data_parallel_group();
+  const int world = group ? group->world_size() : 1, rank = group ? group->rank() : 0;
+  if (x.learner.batch % world != 0)
+    throw ConfigError("learner.batch: " + std::to_string(x.learner.batch) + " does not split over WORLD_SIZE=" +
+                      std::to_string(world) + " data-parallel ranks");
+  const int64_t shard = x.learner.batch / world;
+  Rng rng(derive_seed(x.seed, RngStream::kPongBenchmark, static_cast<uint64_t>(rank)));
   torch::manual_seed(x.seed);
   MultiViewModel model = make_model(x, 2, train->num_actions(), loader);
   MultiViewLearner learner(model, x.learner, {"original", partner});
+  learner.set_data_parallel(group);
   auto& vae = *learner.model()->view_module(0);
   const double enc = 2.0 * static_cast<double>(conv_vae_macs(vae, false));
   const double dec = 2.0 * static_cast<double>(conv_vae_macs(vae, true));
@@ -500,12 +511,15 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   std::vector<double> pred_s, rec_s;
   const double rss_before = peak_rss_mib();
   for (int64_t i = 0; i < x.benchmark_minibatches + 1; ++i) {  // the first of each is a warm-up
-    const auto batch = to_batch(loader.sample(static_cast<int>(x.learner.batch), static_cast<int>(x.learner.length), rng));
+    const auto batch = to_batch(loader.sample(static_cast<int>(shard), static_cast<int>(x.learner.length), rng));
+    if (group) group->barrier("the benchmark's start");
     auto t = std::chrono::steady_clock::now();
     learner.prediction_update(batch);
+    if (group) group->barrier("the prediction step's end");
     const double p = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     t = std::chrono::steady_clock::now();
     learner.reconstruction_update(batch);
+    if (group) group->barrier("the reconstruction step's end");
     const double r = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     if (i > 0) {
       pred_s.push_back(p);
@@ -523,6 +537,7 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   const json result = {{"pair", "original-" + partner},
                        {"threads", x.threads},
                        {"device", x.device},
+                       {"data_parallel_ranks", world},
                        {"batch", x.learner.batch},
                        {"frames_per_sequence", x.learner.length + 1},
                        {"prediction_loss", pixel ? "pixel" : "latent"},
@@ -538,6 +553,7 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
                        {"peak_rss_mib", peak_rss_mib()},
                        {"peak_rss_mib_before_training", rss_before},
                        {"minibatches_timed", pred_s.size()}};
+  if (rank > 0) return 0;
   write_json_atomic(top.sub("benchmark.json"), result);
   std::printf("%s\n", result.dump(2).c_str());
   return 0;
@@ -583,7 +599,16 @@ int run_pong_model(const ExperimentArgs& args) {
                 static_cast<long long>(x.iterations));
     return 0;
   }
-  const std::string root = !args.resume.empty() ? args.resume : (!args.out.empty() ? args.out : "runs/" + x.name);
+  std::string root = !args.resume.empty() ? args.resume : (!args.out.empty() ? args.out : "runs/" + x.name);
+  // Data-parallel: the benchmark only, so far (rank r > 0 opens a run directory of its own beside it, RUN_DIR.rank_<r>).
+  const DistributedOptions dist = distributed_options_from_env();
+  if (dist.world_size > 1) {
+    if (x.benchmark_minibatches == 0)
+      throw std::invalid_argument("WORLD_SIZE=" + std::to_string(dist.world_size) +
+                                  ": the Pong model runs data-parallel in its benchmark only (benchmark.minibatches > 0)");
+    set_data_parallel_group(DataParallelGroup::connect(dist));
+    if (dist.rank > 0) root += ".rank_" + std::to_string(dist.rank);
+  }
   const auto lock = open_run_dir(root, !args.resume.empty(), args.overwrite);
   install_stop_handler();
   RunDir top(root);

@@ -29,16 +29,78 @@ PpoAgent::PpoAgent(const PpoConfig& c, ObservationAdapter adapter, std::unique_p
   // false where the fused path does not apply; a config built in code may
   // still ask for it on a model it does not support.
   if (c.fused_update && FusedPpo::supports(*model_, c)) fused_ = std::make_unique<FusedPpo>(*model_, c);
+  total_interactions_ = total_interactions;
   total_updates_ = std::max<int64_t>(1, total_interactions / interactions_per_iteration());
   obs_ = env_->reset(seed);
   starts_ = torch::ones({env_->num_envs()}, torch::kBool);
   state_ = model_->initial_state(env_->num_envs());
+  if (auto group = data_parallel_group()) set_data_parallel(std::move(group), seed);
+}
+
+void PpoAgent::set_data_parallel(std::shared_ptr<DataParallelGroup> group, uint64_t seed) {
+  group_ = std::move(group);
+  world_ = group_ ? group_->world_size() : 1;
+  optimizer_->set_data_parallel(group_);
+  if (fused_) fused_->prepare_act();  // the parameters may have changed
+  total_updates_ = std::max<int64_t>(1, total_interactions_ / interactions_per_iteration());
+  if (!group_) return;
+  obs_ = env_->reset(seed, static_cast<int64_t>(group_->rank()) * env_->num_envs());
+  starts_ = torch::ones({env_->num_envs()}, torch::kBool);
+  state_ = model_->initial_state(env_->num_envs());
+}
+
+void PpoAgent::update_normalizer(const torch::Tensor& x) {
+  if (!group_) {
+    normalizer_->update(x);
+    return;
+  }
+  // [n, sum, sum of squares] of this rank's batch, summed over ranks.
+  const torch::Tensor b = x.to(torch::kFloat64).reshape({x.size(0), -1});
+  torch::Tensor m = torch::cat({torch::full({1}, static_cast<double>(b.size(0)), torch::kFloat64), b.sum(0),
+                                (b * b).sum(0)});
+  group_->all_reduce_sum(m, "the observation normaliser's batch moments");
+  const int64_t d = b.size(1);
+  const double n = m[0].item<double>();
+  const torch::Tensor mean = m.slice(0, 1, 1 + d) / n;
+  const torch::Tensor var = (m.slice(0, 1 + d, 1 + 2 * d) / n - mean * mean).clamp_min(0.0);
+  normalizer_->update_moments(n, mean, var);
+}
+
+std::vector<AdvantageNorm> PpoAgent::merged_advantage_norms(const torch::Tensor& flat_advantages,
+                                                            const std::vector<torch::Tensor>& minibatch_rows) {
+  std::vector<AdvantageNorm> out;
+  if (!group_ || !config_.normalize_advantages) return out;
+  const int64_t K = static_cast<int64_t>(minibatch_rows.size());
+  torch::Tensor m = torch::zeros({K, 3}, torch::kFloat64);
+  const torch::Tensor adv = flat_advantages.to(torch::kCPU, torch::kFloat64).contiguous();
+  const double* a = adv.data_ptr<double>();
+  double* mp = m.data_ptr<double>();
+  for (int64_t k = 0; k < K; ++k) {
+    const torch::Tensor rows = minibatch_rows[static_cast<size_t>(k)].to(torch::kCPU).contiguous();
+    const int64_t* r = rows.data_ptr<int64_t>();
+    for (int64_t i = 0; i < rows.numel(); ++i) {
+      mp[3 * k + 1] += a[r[i]];
+      mp[3 * k + 2] += a[r[i]] * a[r[i]];
+    }
+    mp[3 * k] = static_cast<double>(rows.numel());
+  }
+  group_->all_reduce_sum(m, "the advantages' minibatch moments");
+  for (int64_t k = 0; k < K; ++k) {
+    const double n = mp[3 * k], mean = mp[3 * k + 1] / n;
+    if (n <= 1) {  // as a minibatch of one row: not normalised
+      out.push_back({0.0, 1.0});
+      continue;
+    }
+    const double var = std::max(0.0, (mp[3 * k + 2] - n * mean * mean) / (n - 1));
+    out.push_back({mean, 1.0 / (std::sqrt(var) + 1e-8)});
+  }
+  return out;
 }
 
 torch::Tensor PpoAgent::observe(const VecObs& obs, bool update_normalizer) {
   torch::Tensor x = adapter_.encode(obs).to(runtime_device());
   if (!config_.normalize_observations) return x;
-  if (update_normalizer) normalizer_->update(x);
+  if (update_normalizer) this->update_normalizer(x);
   return normalizer_->normalize(x);
 }
 
@@ -130,7 +192,7 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
     logps.push_back(log_prob);
     values.push_back(value);
     for (const auto& e : s.episodes) {
-      const int64_t step = step_base + (t + 1) * N;
+      const int64_t step = step_base + (t + 1) * N * world_;
       log.write(step, tag_ + "episode_return", e.ret);
       log.write(step, tag_ + "episode_length", static_cast<double>(e.length));
     }
@@ -163,9 +225,11 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
 }
 
 torch::Tensor ppo_minibatch_loss(const ActionDist& dist, const torch::Tensor& new_values, const PpoMinibatch& mb,
-                                 const PpoConfig& config, std::map<std::string, double>& acc) {
+                                 const PpoConfig& config, std::map<std::string, double>& acc,
+                                 const AdvantageNorm* norm) {
   torch::Tensor adv = mb.advantages;
-  if (config.normalize_advantages && adv.numel() > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+  if (config.normalize_advantages && norm != nullptr) adv = (adv - norm->mean) * norm->scale;
+  else if (config.normalize_advantages && adv.numel() > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
   const torch::Tensor logp = dist.log_prob(mb.actions);
   const torch::Tensor log_ratio = logp - mb.old_log_probs;
   const torch::Tensor ratio = log_ratio.exp();
@@ -185,22 +249,26 @@ torch::Tensor ppo_minibatch_loss(const ActionDist& dist, const torch::Tensor& ne
 }
 
 torch::Tensor PpoAgent::minibatch_loss(const ActionDist& dist, const torch::Tensor& new_values, const Rollout& r,
-                                       const torch::Tensor& rows, std::map<std::string, double>& acc) {
+                                       const torch::Tensor& rows, std::map<std::string, double>& acc,
+                                       const AdvantageNorm* norm) {
   // `rows` index the rollout flattened to [T*N] (time-major).
   auto flat = [&](const torch::Tensor& x) { return x.reshape({-1}).index_select(0, rows); };
   const torch::Tensor actions =
       r.actions.dim() == 2 ? flat(r.actions) : r.actions.reshape({-1, r.actions.size(2)}).index_select(0, rows);
   return ppo_minibatch_loss(dist, new_values, {actions, flat(r.log_probs), flat(r.values), flat(r.advantages), flat(r.returns)},
-                            config_, acc);
+                            config_, acc, norm);
 }
 
 PpoStats PpoAgent::update(const Rollout& r) {
   const int64_t T = config_.horizon, N = env_->num_envs(), M = T * N;
+  // Data-parallel: this rank's shard of each minibatch (read_ppo_config checks it divides).
+  const int64_t minibatch_size = config_.minibatch_size / world_;
   const auto dev = runtime_device();
   std::map<std::string, double> acc;
   int64_t minibatches = 0, epochs_run = 0;
   double grad_norm = 0;
   const GradientClip clip{config_.max_grad_norm, 0.0};
+  const torch::Tensor flat_advantages = r.advantages.reshape({M});
   // The fused path's flat views of the rollout, built once for all epochs.
   torch::Tensor flat_obs, flat_actions, flat_rest;
   if (fused_) {
@@ -210,81 +278,97 @@ PpoStats PpoAgent::update(const Rollout& r) {
         torch::stack({r.log_probs.reshape({M}), r.values.reshape({M}), r.advantages.reshape({M}),
                       r.returns.reshape({M})},
                      1);
+  } else if (!config_.recurrent) {
+    flat_obs = r.obs.reshape({M, -1});
+  }
+  // The recurrent path's whole sequences of `bptt` steps per env, each
+  // starting from the LSTM state the rollout had there (truncated BPTT).
+  const int64_t L = config_.bptt, S = config_.recurrent ? T / L : 0, K = S * N;
+  auto seq = [&](const torch::Tensor& x) {  // [T, N, ...] -> [L, S*N, ...]
+    std::vector<int64_t> shape{S, L, N};
+    for (int64_t d = 2; d < x.dim(); ++d) shape.push_back(x.size(d));
+    auto y = x.reshape(shape).transpose(0, 1);
+    std::vector<int64_t> out{L, K};
+    for (int64_t d = 2; d < x.dim(); ++d) out.push_back(x.size(d));
+    return y.reshape(out);
+  };
+  torch::Tensor obs_seq, starts_seq, t_idx;
+  std::vector<torch::Tensor> init;  // [K, H]: the state at each sequence's first step
+  if (config_.recurrent) {
+    obs_seq = seq(r.obs);
+    starts_seq = seq(r.starts);
+    for (const auto& st : r.states) init.push_back(st.reshape({S, L, N, -1}).select(1, 0).reshape({K, -1}));
+    t_idx = torch::arange(L, torch::TensorOptions().dtype(torch::kInt64).device(dev));
   }
   for (int64_t epoch = 0; epoch < config_.epochs; ++epoch) {
+    // This epoch's minibatches as rows of the rollout flattened to [T*N]
+    // (time-major); the recurrent path also keeps each one's sequences.
+    std::vector<torch::Tensor> rows_of, sequences_of;
+    if (!config_.recurrent) {
+      torch::Tensor perm = shuffle_ ? shuffle_(M) : torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64));
+      if (!fused_) perm = perm.to(dev);
+      for (int64_t start = 0; start < M; start += minibatch_size)
+        rows_of.push_back(perm.slice(0, start, std::min(M, start + minibatch_size)));
+    } else {
+      const int64_t per_mb = std::max<int64_t>(1, minibatch_size / L);
+      const torch::Tensor perm =
+          (shuffle_ ? shuffle_(K) : torch::randperm(K, torch::TensorOptions().dtype(torch::kInt64))).to(dev);
+      for (int64_t start = 0; start < K; start += per_mb) {
+        const torch::Tensor ks = perm.slice(0, start, std::min(K, start + per_mb));
+        // Row of (t, k) in [T*N]: (s*L + t)*N + n with k = s*N + n.
+        const torch::Tensor s_of = ks.div(N, "floor"), n_of = ks.remainder(N);
+        sequences_of.push_back(ks);
+        rows_of.push_back(((s_of.unsqueeze(0) * L + t_idx.unsqueeze(1)) * N + n_of.unsqueeze(0)).reshape({-1}));
+      }
+    }
+    const std::vector<AdvantageNorm> norms = merged_advantage_norms(flat_advantages, rows_of);
     double epoch_kl = 0;
     int64_t epoch_mbs = 0;
-    // One minibatch: `minibatch()` adds its statistics to `acc`, takes one
-    // gradient step and returns the gradient norm.
-    auto step = [&](const std::function<double()>& minibatch) {
+    for (size_t k = 0; k < rows_of.size(); ++k) {
+      const torch::Tensor& rows = rows_of[k];
+      const AdvantageNorm* norm = norms.empty() ? nullptr : &norms[k];
       const double kl_before = acc["approx_kl"];
-      grad_norm += minibatch();
+      if (fused_) {
+        // The same minibatches, losses and step; gradients by hand (ppo_fused.h).
+        const torch::Tensor rest = flat_rest.index_select(0, rows);
+        const double loss =
+            fused_->loss_and_grad(flat_obs.index_select(0, rows), flat_actions.index_select(0, rows), rest.select(1, 0),
+                                  rest.select(1, 1), rest.select(1, 2), rest.select(1, 3), acc, norm);
+        grad_norm += gradient_step(*optimizer_, loss, clip);
+      } else if (!config_.recurrent) {
+        auto [dist, values] = model_->forward(flat_obs.index_select(0, rows));
+        grad_norm += gradient_step(*optimizer_, minibatch_loss(dist, values, r, rows, acc, norm), clip);
+      } else {
+        const torch::Tensor& ks = sequences_of[k];
+        RecurrentState st{init[0].index_select(0, ks), init[1].index_select(0, ks), init[2].index_select(0, ks),
+                          init[3].index_select(0, ks)};
+        auto [dist, values] = model_->forward_sequence(obs_seq.index_select(1, ks), starts_seq.index_select(1, ks), st);
+        grad_norm += gradient_step(*optimizer_, minibatch_loss(dist, values, r, rows, acc, norm), clip);
+      }
       epoch_kl += acc["approx_kl"] - kl_before;
       ++minibatches;
       ++epoch_mbs;
-    };
-    auto autograd_step = [&](const ActionDist& dist, const torch::Tensor& values, const torch::Tensor& rows) {
-      step([&] { return gradient_step(*optimizer_, minibatch_loss(dist, values, r, rows, acc), clip); });
-    };
-    if (fused_) {
-      // The same minibatches, losses and step; gradients by hand (ppo_fused.h).
-      const torch::Tensor perm = torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64));
-      for (int64_t start = 0; start < M; start += config_.minibatch_size) {
-        const torch::Tensor rows = perm.slice(0, start, std::min(M, start + config_.minibatch_size));
-        const torch::Tensor rest = flat_rest.index_select(0, rows);
-        step([&] {
-          const double loss =
-              fused_->loss_and_grad(flat_obs.index_select(0, rows), flat_actions.index_select(0, rows),
-                                    rest.select(1, 0), rest.select(1, 1), rest.select(1, 2), rest.select(1, 3), acc);
-          return gradient_step(*optimizer_, loss, clip);
-        });
-      }
-    } else if (!config_.recurrent) {
-      const torch::Tensor perm = torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
-      const torch::Tensor flat_obs = r.obs.reshape({M, -1});
-      for (int64_t start = 0; start < M; start += config_.minibatch_size) {
-        const torch::Tensor rows = perm.slice(0, start, std::min(M, start + config_.minibatch_size));
-        auto [dist, values] = model_->forward(flat_obs.index_select(0, rows));
-        autograd_step(dist, values, rows);
-      }
-    } else {
-      // Whole sequences of `bptt` steps per env, each starting from the
-      // LSTM state the rollout had there (truncated BPTT).
-      const int64_t L = config_.bptt, S = T / L, K = S * N;
-      const int64_t per_mb = std::max<int64_t>(1, config_.minibatch_size / L);
-      auto seq = [&](const torch::Tensor& x) {  // [T, N, ...] -> [L, S*N, ...]
-        std::vector<int64_t> shape{S, L, N};
-        for (int64_t d = 2; d < x.dim(); ++d) shape.push_back(x.size(d));
-        auto y = x.reshape(shape).transpose(0, 1);
-        std::vector<int64_t> out{L, K};
-        for (int64_t d = 2; d < x.dim(); ++d) out.push_back(x.size(d));
-        return y.reshape(out);
-      };
-      const torch::Tensor obs_seq = seq(r.obs), starts_seq = seq(r.starts);
-      std::vector<torch::Tensor> init;  // [K, H]: the state at each sequence's first step
-      for (const auto& s : r.states) init.push_back(s.reshape({S, L, N, -1}).select(1, 0).reshape({K, -1}));
-      // Row index of (t, k) in the time-major flattening of [T, N]: (s*L + t)*N + n with k = s*N + n.
-      const torch::Tensor t_idx = torch::arange(L, torch::TensorOptions().dtype(torch::kInt64).device(dev));
-      const torch::Tensor perm = torch::randperm(K, torch::TensorOptions().dtype(torch::kInt64)).to(dev);
-      for (int64_t start = 0; start < K; start += per_mb) {
-        const torch::Tensor ks = perm.slice(0, start, std::min(K, start + per_mb));
-        RecurrentState st{init[0].index_select(0, ks), init[1].index_select(0, ks), init[2].index_select(0, ks),
-                          init[3].index_select(0, ks)};
-        auto [dist, values] =
-            model_->forward_sequence(obs_seq.index_select(1, ks), starts_seq.index_select(1, ks), st);
-        const torch::Tensor s_of = ks.div(N, "floor"), n_of = ks.remainder(N);
-        const torch::Tensor rows = ((s_of.unsqueeze(0) * L + t_idx.unsqueeze(1)) * N + n_of.unsqueeze(0)).reshape({-1});
-        autograd_step(dist, values, rows);
-      }
     }
     ++epochs_run;
-    if (config_.target_kl > 0 && epoch_kl / static_cast<double>(epoch_mbs) > config_.target_kl) break;
+    if (config_.target_kl > 0) {
+      double kl = epoch_kl / static_cast<double>(epoch_mbs);
+      if (group_) kl = group_->sum(kl, "the approximate KL (early stop)") / static_cast<double>(world_);
+      if (kl > config_.target_kl) break;
+    }
   }
   PpoStats stats;
   for (const auto& [k, v] : acc) stats.values[k] = v / static_cast<double>(minibatches);
   stats.values["grad_norm"] = grad_norm / static_cast<double>(minibatches);
-  stats.values["epochs"] = static_cast<double>(epochs_run);
   stats.values["explained_variance"] = explained_variance(r.values.reshape({-1}), r.returns.reshape({-1}));
+  if (group_) {  // every rank's mean, in one all-reduce (the keys are the same on every rank)
+    torch::Tensor v = torch::empty({static_cast<int64_t>(stats.values.size())}, torch::kFloat64);
+    int64_t i = 0;
+    for (const auto& [k, x] : stats.values) v[i++] = x;
+    group_->all_reduce_mean(v, "the update's statistics");
+    i = 0;
+    for (auto& [k, x] : stats.values) x = v[i++].item<double>();
+  }
+  stats.values["epochs"] = static_cast<double>(epochs_run);
   stats.values["lr"] = optimizer_->lr();
   return stats;
 }
@@ -344,7 +428,9 @@ void PpoAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
 AgentRecipe ppo_agent_recipe(const PpoConfig& config) {
   AgentRecipe r;
   r.description = describe_update_path(config);
-  r.num_envs = config.num_envs;
+  // Data-parallel: this rank's shard of the run's envs (PpoAgent::set_data_parallel).
+  const auto group = data_parallel_group();
+  r.num_envs = config.num_envs / (group ? group->world_size() : 1);
   r.observed_spaces = [](const std::vector<Space>& views) { return views; };
   r.make = [config](const ObservationAdapter& adapter, std::unique_ptr<VecEnv> env, int64_t total,
                     const std::string& tag, uint64_t seed) -> std::unique_ptr<Agent> {

@@ -17,6 +17,7 @@
 #include "algorithms/ppo/ppo_config.h"
 #include "algorithms/ppo/ppo_fused.h"
 #include "core/checkpoint.h"
+#include "core/distributed.h"
 #include "core/scalars.h"
 #include "models/actor_critic.h"
 #include "models/normalizer.h"
@@ -55,8 +56,11 @@ struct PpoMinibatch {
 // approx_kl and clip_fraction to `acc`. The autograd path differentiates it;
 // FusedPpo::loss_and_grad (ppo_fused.h) computes it and its gradient by hand,
 // and tests/test_ppo_fused.cpp checks one against the other.
+// `norm`: the advantage normalisation to use instead of the minibatch's own
+// (a data-parallel rank's shard, AdvantageNorm in ppo_config.h).
 torch::Tensor ppo_minibatch_loss(const ActionDist& dist, const torch::Tensor& values, const PpoMinibatch& mb,
-                                 const PpoConfig& config, std::map<std::string, double>& acc);
+                                 const PpoConfig& config, std::map<std::string, double>& acc,
+                                 const AdvantageNorm* norm = nullptr);
 
 class PpoAgent : public Agent {
  public:
@@ -74,10 +78,20 @@ class PpoAgent : public Agent {
   using StepObserver = std::function<void(const VecObs& obs, const torch::Tensor& action, const VecStep& step)>;
   void set_step_observer(StepObserver f) { observer_ = std::move(f); }
 
+  // DD-PPO (Wijmans et al. 2020): this agent is one rank of `group`. Its
+  // envs are its shard of the run's envs (seeded as envs rank * N ... of a
+  // one-process run), every minibatch is its shard of the run's minibatch
+  // (minibatch_size / world rows), and the ranks average gradients, merge
+  // normaliser and advantage statistics and agree on the KL early stop,
+  // so every rank holds the same parameters. interactions() counts every
+  // rank's. The constructor joins data_parallel_group() when one is set;
+  // tests join explicitly. Starts from rank 0's parameters.
+  void set_data_parallel(std::shared_ptr<DataParallelGroup> group, uint64_t seed);
+
   Policy& policy() override { return policy_; }
   // "fused" or "autograd": how update() computes its gradients.
   const char* update_path() const { return fused_ ? "fused" : "autograd"; }
-  int64_t interactions_per_iteration() const { return config_.horizon * env_->num_envs(); }
+  int64_t interactions_per_iteration() const { return config_.horizon * env_->num_envs() * world_; }
   int64_t updates() const { return updates_; }
 
   double rollout_seconds() const { return rollout_seconds_; }
@@ -101,7 +115,14 @@ class PpoAgent : public Agent {
   PpoStats update(const Rollout& r);
   // Losses of one minibatch, given the new distribution and values of its rows.
   torch::Tensor minibatch_loss(const ActionDist& dist, const torch::Tensor& values, const Rollout& r,
-                               const torch::Tensor& rows, std::map<std::string, double>& acc);
+                               const torch::Tensor& rows, std::map<std::string, double>& acc,
+                               const AdvantageNorm* norm);
+  // Data-parallel: each minibatch's advantage normalisation over all ranks'
+  // shards, one all-reduce for the epoch (empty without a group).
+  std::vector<AdvantageNorm> merged_advantage_norms(const torch::Tensor& flat_advantages,
+                                                    const std::vector<torch::Tensor>& minibatch_rows);
+  // The normaliser's update with every rank's batch (one all-reduce).
+  void update_normalizer(const torch::Tensor& x);
 
   PpoConfig config_;
   ObservationAdapter adapter_;
@@ -112,6 +133,9 @@ class PpoAgent : public Agent {
   std::unique_ptr<FlatAdam> optimizer_;
   std::unique_ptr<FusedPpo> fused_;  // set when the model and device allow it
   PpoPolicy policy_;
+  std::shared_ptr<DataParallelGroup> group_;
+  int64_t world_ = 1;
+  int64_t total_interactions_ = 0;
   int64_t total_updates_ = 1;
   int64_t updates_ = 0;
   double rollout_seconds_ = 0, update_seconds_ = 0;
@@ -120,6 +144,10 @@ class PpoAgent : public Agent {
   torch::Tensor starts_;  // bool [N]: obs_ begins an episode
   RecurrentState state_;
   StepObserver observer_;
+  // The order of an epoch's rows (or sequences): torch::randperm(n), unless
+  // a test sets it (tests/test_distributed.cpp gives ranks and a one-process
+  // agent the same minibatch partition).
+  std::function<torch::Tensor(int64_t n)> shuffle_;
 };
 
 // PPO agents for the methods composed over Agent (model_free_trainers.cpp).

@@ -1,5 +1,6 @@
 #include "algorithms/ppo/ppo_config.h"
 
+#include "core/distributed.h"
 #include "core/runtime.h"
 
 namespace mvrl {
@@ -36,6 +37,17 @@ PpoConfig read_ppo_config(ConfigReader& c) {
   if (p.recurrent && p.horizon % p.bptt != 0)
     c.fail("bptt", "must divide horizon (" + std::to_string(p.horizon) + ") for the recurrent policy, got " +
                        std::to_string(p.bptt));
+  // DD-PPO splits the run's envs and each minibatch evenly over the ranks.
+  if (const auto group = data_parallel_group()) {
+    const int64_t world = group->world_size();
+    auto split = [&](const char* key, int64_t value) {
+      if (value % world != 0)
+        c.fail(key, "must split evenly over the WORLD_SIZE=" + std::to_string(world) + " data-parallel ranks, got " +
+                        std::to_string(value));
+    };
+    split("num_envs", p.num_envs);
+    split("minibatch_size", p.minibatch_size);
+  }
   if (p.fused_update) {
     p.fused_unsupported = fused_ppo_unsupported(p, runtime().device);
     if (!p.fused_unsupported.empty()) {

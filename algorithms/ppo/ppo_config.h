@@ -50,6 +50,15 @@ struct PpoConfig {
   std::string fused_unsupported;  // not a config key
 };
 
+// A minibatch's advantage normalisation computed elsewhere: data-parallel
+// ranks each hold a shard of the minibatch, and normalise with the whole
+// minibatch's mean and (unbiased) standard deviation, merged over ranks.
+// adv -> (adv - mean) * scale, scale = 1 / (std + 1e-8).
+struct AdvantageNorm {
+  double mean = 0;
+  double scale = 1;
+};
+
 // Why the fused path (ppo_fused.h) cannot run `config` on `device` ("" when
 // it can): recurrent, shared trunk, state-dependent std, an activation other
 // than tanh and relu, no hidden layer, or a device other than the CPU.

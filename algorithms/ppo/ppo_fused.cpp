@@ -227,7 +227,7 @@ void FusedPpo::backward(Net& net, const torch::Tensor& obs) {
 double FusedPpo::loss_and_grad(const torch::Tensor& obs_in, const torch::Tensor& actions_in,
                                    const torch::Tensor& old_log_probs, const torch::Tensor& old_values,
                                    const torch::Tensor& advantages, const torch::Tensor& returns,
-                                   std::map<std::string, double>& acc) {
+                                   std::map<std::string, double>& acc, const AdvantageNorm* norm) {
   torch::NoGradGuard no_grad;
   const int64_t B = obs_in.size(0);
   if (B != batch_) {
@@ -244,7 +244,10 @@ double FusedPpo::loss_and_grad(const torch::Tensor& obs_in, const torch::Tensor&
   // Read in place: the caller passes columns of one gathered [B, 4] block.
   const Column olp(old_log_probs, B), ov(old_values, B), rt(returns, B), av(advantages, B);
   double adv_mean = 0, adv_scale = 1;
-  if (config_.normalize_advantages && B > 1) {
+  if (config_.normalize_advantages && norm != nullptr) {
+    adv_mean = norm->mean;
+    adv_scale = norm->scale;
+  } else if (config_.normalize_advantages && B > 1) {
     for (int64_t i = 0; i < B; ++i) adv_mean += av[i];
     adv_mean /= static_cast<double>(B);
     double ss = 0;

@@ -43,10 +43,12 @@ class FusedPpo {
   // config says so) and returns, each [B]. Overwrites every parameter's
   // .grad() with d loss / d parameter, adds the minibatch's statistics to
   // `acc` (policy_loss, value_loss, entropy, approx_kl, clip_fraction) and
-  // returns the total loss.
+  // returns the total loss. `norm`: the advantage normalisation to use
+  // instead of this minibatch's own (data-parallel shards).
   double loss_and_grad(const torch::Tensor& obs, const torch::Tensor& actions, const torch::Tensor& old_log_probs,
                        const torch::Tensor& old_values, const torch::Tensor& advantages,
-                       const torch::Tensor& returns, std::map<std::string, double>& acc);
+                       const torch::Tensor& returns, std::map<std::string, double>& acc,
+                       const AdvantageNorm* norm = nullptr);
 
   // Rollout inference for obs [N, D]: samples an action per row (int64 [N],
   // or float [N, A]; the mode when `deterministic`), with its log-prob and

@@ -1,0 +1,430 @@
+// Data-parallel training on c10d (core/distributed.h): the collectives over
+// two ranks on loopback, errors instead of hangs, and DD-PPO's update on two
+// ranks with half the envs each against one agent with all of them. The two
+// ranks are two threads of this process, each with its own process group.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <deque>
+#include <future>
+#include <thread>
+
+#include "algorithms/gradient_step.h"
+#include "algorithms/multi_view_model/learner.h"
+#include "algorithms/ppo/ppo_agent.h"
+#include "algorithms/trainer_support.h"
+#include "core/config.h"
+#include "core/distributed.h"
+#include "core/scalars.h"
+#include "envs/registry.h"
+#include "models/multi_view_model.h"
+#include "ppo_test_access.h"
+#include "run_compare.h"
+#include "test_helpers.h"
+
+
+using namespace mvrl;
+
+namespace {
+
+int next_port() {
+  static int k = 0;
+  return 20000 + static_cast<int>((::getpid() * 13 + 7 * k++) % 20000);
+}
+
+DistributedOptions options_for(int rank, int world, int port, double timeout_s = 20) {
+  DistributedOptions o;
+  o.master_addr = "127.0.0.1";
+  o.master_port = port;
+  o.world_size = world;
+  o.rank = rank;
+  o.timeout_s = timeout_s;
+  return o;
+}
+
+// Two ranks joined on loopback (each connect() blocks until both arrive).
+std::pair<std::shared_ptr<DataParallelGroup>, std::shared_ptr<DataParallelGroup>> connect_pair(double timeout_s = 20) {
+  const int port = next_port();
+  auto one = std::async(std::launch::async, [&] { return DataParallelGroup::connect(options_for(1, 2, port, timeout_s)); });
+  auto zero = DataParallelGroup::connect(options_for(0, 2, port, timeout_s));
+  return {zero, one.get()};
+}
+
+}  // namespace
+
+TEST_CASE("distributed: all-reduce, broadcast and agreement over two ranks on loopback", "[distributed]") {
+  auto [g0, g1] = connect_pair();
+  REQUIRE(g0->rank() == 0);
+  REQUIRE(g1->rank() == 1);
+  REQUIRE(g1->world_size() == 2);
+  auto on_both = [&](auto&& f) {
+    auto other = std::async(std::launch::async, [&] { return f(*g1); });
+    auto mine = f(*g0);
+    return std::make_pair(mine, other.get());
+  };
+  auto [s0, s1] = on_both([](DataParallelGroup& g) {
+    torch::Tensor t = torch::arange(4, torch::kFloat32) + 10 * g.rank();
+    g.all_reduce_sum(t, "a test tensor");
+    return t;
+  });
+  CHECK(torch::equal(s0, torch::tensor({10.f, 12.f, 14.f, 16.f})));
+  CHECK(torch::equal(s0, s1));
+  auto [m0, m1] = on_both([](DataParallelGroup& g) {
+    torch::Tensor t = torch::full({3}, 2.0 + 4.0 * g.rank(), torch::kFloat64);
+    g.all_reduce_mean(t, "a test tensor");
+    return t;
+  });
+  CHECK(torch::allclose(m0, torch::full({3}, 4.0, torch::kFloat64)));
+  CHECK(torch::equal(m0, m1));
+  auto [b0, b1] = on_both([](DataParallelGroup& g) {
+    torch::Tensor t = torch::full({2}, static_cast<float>(g.rank() + 5));
+    g.broadcast(t, 1, "a test tensor");
+    return t;
+  });
+  CHECK(torch::equal(b0, torch::full({2}, 6.f)));
+  CHECK(torch::equal(b1, b0));
+  auto [a0, a1] = on_both([](DataParallelGroup& g) { return g.any(g.rank() == 1, "a test flag"); });
+  CHECK(a0);
+  CHECK(a1);
+  auto [n0, n1] = on_both([](DataParallelGroup& g) { return g.any(false, "a test flag"); });
+  CHECK_FALSE(n0);
+  CHECK_FALSE(n1);
+  auto [f0, f1] = on_both([](DataParallelGroup& g) { return g.from_main(g.rank() == 0 ? 7.5 : -1.0, "a value"); });
+  CHECK(f0 == 7.5);
+  CHECK(f1 == 7.5);
+  auto [u0, u1] = on_both([](DataParallelGroup& g) { return g.sum(1.0 + g.rank(), "a value"); });
+  CHECK(u0 == 3.0);
+  CHECK(u1 == 3.0);
+}
+
+TEST_CASE("distributed: a peer that never arrives or goes away ends the other rank with an error, not a hang",
+          "[distributed]") {
+  // Never arrives: rank 0 of 2 alone gives up after the timeout.
+  const auto t0 = std::chrono::steady_clock::now();
+  MVRL_REQUIRE_THROWS_CONTAINING(DataParallelGroup::connect(options_for(0, 2, next_port(), 1.5)),
+                                 "rank 0 of 2: rendezvous at 127.0.0.1:");
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  INFO("gave up after " << waited << " s");
+  CHECK(waited >= 1.0);
+  // Goes away: rank 1's group is destroyed; rank 0's next collective fails.
+  auto [g0, g1] = connect_pair(5);
+  g1.reset();
+  torch::Tensor t = torch::ones({8});
+  try {
+    g0->all_reduce_sum(t, "the gradient");
+    FAIL("the all-reduce with a departed peer returned");
+  } catch (const DistributedError& e) {
+    const std::string what = e.what();
+    INFO(what);
+    CHECK(what.find("rank 0 of 2: all-reduce of the gradient failed") != std::string::npos);
+    CHECK(what.find("MVRL_DIST_TIMEOUT_S") != std::string::npos);
+  }
+}
+
+TEST_CASE("distributed: bad rendezvous variables are errors naming the variable", "[distributed]") {
+  auto with_env = [](std::vector<std::pair<const char*, const char*>> vars) {
+    for (const char* k : {"WORLD_SIZE", "RANK", "LOCAL_RANK", "MASTER_PORT", "MVRL_DIST_TIMEOUT_S"}) ::unsetenv(k);
+    for (auto [k, v] : vars) ::setenv(k, v, 1);
+  };
+  with_env({});
+  CHECK(distributed_options_from_env().world_size == 1);
+  with_env({{"WORLD_SIZE", "2"}});
+  MVRL_REQUIRE_THROWS_CONTAINING(distributed_options_from_env(), "RANK is not set");
+  with_env({{"WORLD_SIZE", "2"}, {"RANK", "2"}});
+  MVRL_REQUIRE_THROWS_CONTAINING(distributed_options_from_env(), "RANK=2: expected an integer in [0, 1]");
+  with_env({{"WORLD_SIZE", "two"}});
+  MVRL_REQUIRE_THROWS_CONTAINING(distributed_options_from_env(), "WORLD_SIZE=two");
+  with_env({{"WORLD_SIZE", "2"}, {"RANK", "1"}, {"MASTER_PORT", "70000"}});
+  MVRL_REQUIRE_THROWS_CONTAINING(distributed_options_from_env(), "MASTER_PORT=70000");
+  with_env({{"WORLD_SIZE", "2"}, {"RANK", "1"}, {"MVRL_DIST_TIMEOUT_S", "-3"}});
+  MVRL_REQUIRE_THROWS_CONTAINING(distributed_options_from_env(), "MVRL_DIST_TIMEOUT_S=-3");
+  with_env({{"WORLD_SIZE", "4"}, {"RANK", "3"}, {"MASTER_PORT", "29555"}});
+  const DistributedOptions o = distributed_options_from_env();
+  CHECK(o.rank == 3);
+  CHECK(o.local_rank == 3);  // LOCAL_RANK defaults to RANK (one machine)
+  CHECK(o.master_port == 29555);
+  with_env({});
+}
+
+namespace {
+
+std::unique_ptr<PpoAgent> cartpole_agent(const EnvConfig& env, PpoConfig c, int num_envs) {
+  c.num_envs = num_envs;
+  torch::manual_seed(21);  // the same initial parameters for every agent
+  auto vec = make_training_vec_env(env, ViewSchedule::fixed(0), num_envs);
+  auto adapter = ObservationAdapter::single(vec->view_spaces(), 0);
+  return std::make_unique<PpoAgent>(c, adapter, std::move(vec), 100000, "train/", 5);
+}
+
+}  // namespace
+
+TEST_CASE("distributed: a DD-PPO update on 2 ranks with half the envs each equals one agent's with all the envs",
+          "[distributed][ppo]") {
+  json j = {{"name", "cartpole"}, {"views", {{{"name", "original"}, {"type", "identity"}}}}};
+  ConfigReader reader(j, "env");
+  const EnvConfig env = read_env_config(reader);
+  struct Case {
+    bool fused;
+    double target_kl;
+  };
+  for (const Case k : {Case{true, 0.0}, Case{false, 0.0}, Case{true, 1e-9}}) {
+    CAPTURE(k.fused, k.target_kl);
+    PpoConfig c;
+    c.horizon = 16;
+    c.epochs = 3;
+    c.minibatch_size = 32;  // the run's minibatch: 2 per epoch of 64 rows; 16 rows per rank
+    c.entropy_coef = 0.01;
+    c.target_kl = k.target_kl;
+    c.fused_update = k.fused;
+    const int N = 4, T = static_cast<int>(c.horizon), n = N / 2;
+    auto whole = cartpole_agent(env, c, N);
+    auto rank0 = cartpole_agent(env, c, n), rank1 = cartpole_agent(env, c, n);
+    REQUIRE(std::string(whole->update_path()) == (k.fused ? "fused" : "autograd"));
+    const std::string dir = mvrl_test::temp_dir("ddppo");
+    ScalarWriter log(dir + "/scalars.csv");
+    const auto rollout = PpoAgentTestAccess::collect(*whole, log);
+    const int64_t local_rows = static_cast<int64_t>(T) * n;
+
+    // Each rank's row order per epoch, and the one-process agent's order
+    // that makes each of its minibatches the union of the ranks' shards.
+    torch::manual_seed(99);
+    std::deque<torch::Tensor> order0, order1, order_whole;
+    for (int64_t e = 0; e < c.epochs; ++e) {
+      const torch::Tensor p0 = torch::randperm(local_rows, torch::kInt64), p1 = torch::randperm(local_rows, torch::kInt64);
+      order0.push_back(p0);
+      order1.push_back(p1);
+      auto global = [&](const torch::Tensor& local, int rank) {  // time-major row t*n + e  ->  t*N + rank*n + e
+        return local.div(n, "floor") * N + rank * n + local.remainder(n);
+      };
+      std::vector<torch::Tensor> parts;
+      const int64_t shard = c.minibatch_size / 2;
+      for (int64_t start = 0; start < local_rows; start += shard) {
+        parts.push_back(global(p0.slice(0, start, start + shard), 0));
+        parts.push_back(global(p1.slice(0, start, start + shard), 1));
+      }
+      order_whole.push_back(torch::cat(parts));
+    }
+    auto from = [](std::deque<torch::Tensor>& q) {
+      return [&q](int64_t) {
+        torch::Tensor p = q.front();
+        q.pop_front();
+        return p;
+      };
+    };
+    PpoAgentTestAccess::set_shuffle(*whole, from(order_whole));
+    PpoAgentTestAccess::set_shuffle(*rank0, from(order0));
+    PpoAgentTestAccess::set_shuffle(*rank1, from(order1));
+
+    const PpoStats expected = PpoAgentTestAccess::update(*whole, rollout);
+    auto [g0, g1] = connect_pair();
+    auto other = std::async(std::launch::async, [&, g = g1] {
+      rank1->set_data_parallel(g, 5);
+      return PpoAgentTestAccess::update(*rank1, PpoAgentTestAccess::shard(rollout, 1, 2));
+    });
+    rank0->set_data_parallel(g0, 5);
+    const PpoStats got0 = PpoAgentTestAccess::update(*rank0, PpoAgentTestAccess::shard(rollout, 0, 2));
+    const PpoStats got1 = other.get();
+
+    const auto pw = PpoAgentTestAccess::model(*whole)->parameters();
+    const auto p0 = PpoAgentTestAccess::model(*rank0)->parameters(), p1 = PpoAgentTestAccess::model(*rank1)->parameters();
+    double differ = 0;
+    for (size_t i = 0; i < pw.size(); ++i) {
+      REQUIRE(torch::equal(p0[i], p1[i]));  // the ranks stay identical
+      differ = std::max(differ, (p0[i] - pw[i]).abs().max().item<double>());
+    }
+    INFO("largest difference from the one-process update: " << differ);
+    CHECK(differ < 1e-5);
+    CHECK(got0.values.at("epochs") == expected.values.at("epochs"));
+    CHECK(got0.values.at("epochs") == (k.target_kl > 0 ? 1.0 : 3.0));
+    for (const char* s : {"policy_loss", "value_loss", "entropy", "approx_kl", "grad_norm"}) {
+      CAPTURE(s);
+      CHECK(got0.values.at(s) == Approx(expected.values.at(s)).epsilon(1e-4).margin(1e-6));
+      CHECK(got1.values.at(s) == got0.values.at(s));
+    }
+    CHECK(rank0->interactions_per_iteration() == whole->interactions_per_iteration());
+  }
+}
+
+namespace {
+
+int shell(const std::string& cmd) {
+  const int rc = std::system(("bash -c '" + cmd + "'").c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+std::string read_text(const std::string& f) {
+  std::ifstream in(f);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+
+std::string ddppo_config(const std::string& dir, int64_t total) {
+  json c = {{"name", "tiny_ddppo"},
+            {"seeds", {0}},
+            {"threads", 1},
+            {"env",
+             {{"name", "cartpole"},
+              {"views", {{{"name", "original"}, {"type", "identity"}}, {{"name", "noisy"}, {"type", "paper_noisy"}}}},
+              {"num_envs", 4}}},
+            {"methods", {"mv-mf"}},
+            {"mv-mf", {{"num_envs", 4}, {"horizon", 32}, {"minibatch_size", 64}, {"epochs", 2}, {"anneal_lr", false}}},
+            {"total_interactions", total},
+            {"checkpoint_every", 256},
+            {"eval", {{"every", 512}, {"episodes", 2}, {"num_envs", 2}}},
+            {"plot", false}};
+  const std::string f = dir + "/config_" + std::to_string(total) + ".json";
+  std::ofstream(f) << c.dump(2);
+  return f;
+}
+
+// Both ranks of `args` (rank 1 in the background); the exit status of each.
+// `stop_when`: a path; once it exists, rank 0 alone gets SIGTERM.
+std::pair<int, int> run_two_ranks(const std::string& args, const std::string& log_prefix,
+                                  const std::string& stop_when = "") {
+  const std::string exe = std::string(MVRL_BIN_DIR) + "/mvrl_policy_learning";
+  const std::string env = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(next_port()) +
+                          " MVRL_DIST_TIMEOUT_S=30";
+  const std::string status = log_prefix + ".status";
+  std::string stop;
+  if (!stop_when.empty())
+    stop = "for i in $(seq 1200); do [ -e " + stop_when + " ] && break; sleep 0.05; done; kill -TERM $q; ";
+  const int rc0 = shell(env + " RANK=1 timeout 300 " + exe + " " + args + " > " + log_prefix + "_1.log 2>&1 & p=$!; " +
+                        env + " RANK=0 timeout 300 " + exe + " " + args + " > " + log_prefix + "_0.log 2>&1 & q=$!; " +
+                        stop + "wait $q; r=$?; wait $p; echo $? > " + status + "; exit $r");
+  return {rc0, std::stoi(read_text(status))};
+}
+
+}  // namespace
+
+TEST_CASE("distributed: a 2-rank run of mvrl_policy_learning resumes exactly, and a killed rank ends the other",
+          "[distributed][experiment]") {
+  const std::string dir = mvrl_test::temp_dir("ddppo_run");
+  // Straight through, against stopped by a signal to rank 0 and resumed.
+  const std::string cfg = ddppo_config(dir, 8192);
+  auto [a0, a1] = run_two_ranks(cfg + " --out " + dir + "/straight", dir + "/straight");
+  INFO(read_text(dir + "/straight_0.log") << read_text(dir + "/straight_1.log"));
+  REQUIRE(a0 == 0);
+  REQUIRE(a1 == 0);
+  const std::string run = "/mv-mf/seed_0";
+  auto [b0, b1] = run_two_ranks(cfg + " --out " + dir + "/resumed", dir + "/first", dir + "/resumed" + run + "/rank_1/checkpoints");
+  INFO(read_text(dir + "/first_0.log") << read_text(dir + "/first_1.log"));
+  REQUIRE(b0 == 130);  // both stop (rank 1 by agreement), with their checkpoints
+  REQUIRE(b1 == 130);
+  auto [c0, c1] = run_two_ranks("--resume " + dir + "/resumed", dir + "/second");
+  INFO(read_text(dir + "/second_0.log") << read_text(dir + "/second_1.log"));
+  REQUIRE(c0 == 0);
+  REQUIRE(c1 == 0);
+  const json summary = load_json_file(dir + "/straight" + run + "/summary.json");
+  CHECK(summary["interactions"] == 8192);
+  const auto straight = mvrl_test::rows_without_wall_time(dir + "/straight" + run + "/scalars.csv");
+  CHECK(straight.size() > 20);
+  CHECK(mvrl_test::rows_without_wall_time(dir + "/resumed" + run + "/scalars.csv") == straight);
+  CHECK(load_json_file(dir + "/resumed" + run + "/summary.json")["final_eval_return"] == summary["final_eval_return"]);
+  // Rank 1 keeps its shard (its envs) in its own directory.
+  CHECK(std::filesystem::exists(dir + "/straight" + run + "/rank_1/checkpoints"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/straight" + run + "/rank_1/summary.json"));
+
+  // Kill rank 1 once it trains: rank 0 exits with an error, not a hang.
+  const std::string exe = std::string(MVRL_BIN_DIR) + "/mvrl_policy_learning";
+  const std::string env = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(next_port()) +
+                          " MVRL_DIST_TIMEOUT_S=20";
+  const std::string long_cfg = ddppo_config(dir, 50000000);
+  const int rc = shell(env + " RANK=1 " + exe + " " + long_cfg + " --out " + dir + "/killed > " + dir + "/k1.log 2>&1 & p=$!; " +
+                       env + " RANK=0 timeout 120 " + exe + " " + long_cfg + " --out " + dir + "/killed > " + dir +
+                       "/k0.log 2>&1 & q=$!; " + "for i in $(seq 600); do [ -e " + dir + "/killed" + run +
+                       "/rank_1/checkpoints ] && break; sleep 0.1; done; kill -9 $p; wait $q");
+  const std::string log0 = read_text(dir + "/k0.log");
+  INFO(log0);
+  CHECK(rc == 1);  // an error, not 124 (the timeout) or 0
+  CHECK(log0.find("rank 0 of 2") != std::string::npos);
+}
+
+TEST_CASE("distributed: the torch-optimiser gradient step on 2 ranks with half the batch equals one rank's on all of it",
+          "[distributed]") {
+  // Two optimisers over two parts of one network, as the multi-view learner steps its memory and views.
+  auto make = [] {
+    torch::manual_seed(4);
+    return torch::nn::Sequential(torch::nn::Linear(3, 8), torch::nn::Tanh(), torch::nn::Linear(8, 2));
+  };
+  torch::manual_seed(5);
+  const torch::Tensor x = torch::randn({16, 3}), y = torch::randn({16, 2});
+  struct Net {
+    torch::nn::Sequential net;
+    std::unique_ptr<torch::optim::Adam> first, second;
+    std::vector<torch::Tensor> p1, p2;
+    explicit Net(torch::nn::Sequential n) : net(std::move(n)) {
+      p1 = net[0]->parameters();
+      p2 = net[2]->parameters();
+      first = std::make_unique<torch::optim::Adam>(p1, torch::optim::AdamOptions(1e-2));
+      second = std::make_unique<torch::optim::Adam>(p2, torch::optim::AdamOptions(1e-2));
+    }
+    std::vector<double> step(const torch::Tensor& in, const torch::Tensor& target, DataParallelGroup* g) {
+      const torch::Tensor loss = (net->forward(in) - target).pow(2).mean();
+      return gradient_step({OptimizerPart{first.get(), p1, GradientClip{0.0, 0.5}},
+                            OptimizerPart{second.get(), p2, GradientClip{1.0, 0.0}}},
+                           loss, g);
+    }
+  };
+  Net whole(make()), r0(make()), r1(make());
+  auto [g0, g1] = connect_pair();
+  for (int i = 0; i < 3; ++i) {
+    const auto expected = whole.step(x, y, nullptr);
+    auto other = std::async(std::launch::async, [&, g = g1.get()] { return r1.step(x.slice(0, 8), y.slice(0, 8), g); });
+    const auto got = r0.step(x.slice(0, 0, 8), y.slice(0, 0, 8), g0.get());
+    const auto got1 = other.get();
+    for (size_t k = 0; k < 2; ++k) {
+      CHECK(got[k] == Approx(expected[k]).epsilon(1e-5));
+      CHECK(got1[k] == got[k]);
+    }
+  }
+  const auto pw = whole.net->parameters(), p0 = r0.net->parameters(), p1 = r1.net->parameters();
+  for (size_t i = 0; i < pw.size(); ++i) {
+    REQUIRE(torch::equal(p0[i], p1[i]));
+    CHECK(torch::allclose(p0[i], pw[i], 1e-5, 1e-6));
+  }
+  // A non-finite loss on one rank stops both, at the same step.
+  auto other = std::async(std::launch::async, [&, g = g1.get()] {
+    try {
+      r1.step(x.slice(0, 8) * std::numeric_limits<float>::quiet_NaN(), y.slice(0, 8), g);
+      return std::string("stepped");
+    } catch (const NonFiniteLoss& e) {
+      return std::string(e.what());
+    }
+  });
+  MVRL_REQUIRE_THROWS_CONTAINING(r0.step(x.slice(0, 0, 8), y.slice(0, 0, 8), g0.get()), "non-finite loss on 1 data-parallel rank");
+  CHECK(other.get().find("non-finite loss on 1 data-parallel rank") != std::string::npos);
+}
+
+TEST_CASE("distributed: multi-view learners on 2 ranks start from rank 0's model and stay identical", "[distributed]") {
+  auto model = [](uint64_t seed) {
+    torch::manual_seed(seed);
+    std::vector<ViewSpec> views = {ViewSpec::vector_view(2, {16}), ViewSpec::vector_view(3, {16})};
+    return MultiViewModel(MultiViewModelOptions(views, 1, /*discrete=*/false).latent_dim(2).memory_hidden(16));
+  };
+  MultiViewLearner l0(model(1), MultiViewLearnerOptions{}), l1(model(2), MultiViewLearnerOptions{});
+  auto [g0, g1] = connect_pair();
+  auto shard = [](uint64_t seed) {
+    torch::manual_seed(seed);
+    return MultiViewBatch{{torch::randn({4, 5, 2}), torch::randn({4, 5, 3})},
+                          {torch::randn({4, 4, 1}), torch::randn({4, 4, 1})}};
+  };
+  const MultiViewBatch b0 = shard(7), b1 = shard(8);  // each rank's own shard
+  auto other = std::async(std::launch::async, [&, g = g1] {
+    l1.set_data_parallel(g);
+    l1.prediction_update(b1);
+    return l1.reconstruction_update(b1);
+  });
+  l0.set_data_parallel(g0);
+  const auto before = model(1)->parameters();
+  l0.prediction_update(b0);
+  l0.reconstruction_update(b0);
+  other.get();
+  const auto p0 = l0.model()->parameters(), p1 = l1.model()->parameters();
+  double moved = 0;
+  for (size_t i = 0; i < p0.size(); ++i) {
+    REQUIRE(torch::equal(p0[i], p1[i]));
+    moved = std::max(moved, (p0[i] - before[i]).abs().max().item<double>());
+  }
+  CHECK(moved > 1e-4);
+}
