@@ -207,7 +207,7 @@ class PolicyLearningJob : public RunJob {
 // the resumed run evaluates again).
 bool PolicyLearningJob::evaluate(ScalarWriter& log, const RunClock& clock) {
   const int64_t step = trainer_->interactions();
-  if (!evaluates_) {
+  if (!evaluates_) {  // rank 0 decided it is due (RunLoop); this rank keeps the cadence
     record_.last_eval_step = step;
     record_.next_eval = (step / x_.eval.every + 1) * x_.eval.every;
     return true;
@@ -479,8 +479,11 @@ int run_in_parallel(const Experiment& x, const std::string& root, int jobs) {
   };
   events.finished = [&](size_t i, const WorkerOutcome& o) {
     ++done;
-    std::fprintf(stderr, "[jobs %zu/%zu] %s: %s%s\n", done, tasks.size(), tasks[i].label.c_str(), o.describe().c_str(),
-                 o.ok() ? "" : ("; last line of its log: " + last_line_of(tasks[i].log_file)).c_str());
+    std::string what = o.describe();
+    if (o.exit_code == 130) what = "stopped, checkpoint written";
+    else if (o.signal == SIGTERM && stop_requested()) what = "stopped while starting (nothing to keep)";
+    else if (!o.ok()) what += "; last line of its log: " + last_line_of(tasks[i].log_file);
+    std::fprintf(stderr, "[jobs %zu/%zu] %s: %s\n", done, tasks.size(), tasks[i].label.c_str(), what.c_str());
   };
   events.poll = [&](const std::vector<size_t>& running) {
     for (size_t i : running)

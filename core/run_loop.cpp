@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include <torch/torch.h>
+
 #include "core/checkpoint.h"
 #include "core/distributed.h"
 #include "core/errors.h"
@@ -88,12 +90,21 @@ RunLoopResult RunLoop::run() {
   // checkpoint was written, so nothing is repeated or skipped.
   try {
     while (true) {
-      const bool stop = options_.group ? options_.group->any(stop_requested(), "the stop decision") : stop_requested();
+      bool stop = stop_requested(), evaluate = job_->evaluation_due();
+      if (options_.group) {
+        // One collective: any rank's stop, and rank 0's evaluation decision
+        // (the other ranks only keep its cadence, and must take the same turns).
+        torch::Tensor votes = torch::tensor({stop ? 1.0 : 0.0, options_.group->rank() == 0 && evaluate ? 1.0 : 0.0},
+                                            torch::kFloat64);
+        options_.group->all_reduce_sum(votes, "the stop and evaluation decisions");
+        stop = votes[0].item<double>() > 0;
+        evaluate = votes[1].item<double>() > 0;
+      }
       if (stop) {
         stopped = true;
         break;
       }
-      if (job_->evaluation_due()) {
+      if (evaluate) {
         const double e0 = clock_.session_seconds();
         const bool complete = job_->evaluate(*log_, clock_);
         out.eval_seconds += clock_.session_seconds() - e0;
@@ -111,6 +122,7 @@ RunLoopResult RunLoop::run() {
       progress.update(job_->progress(), job_->progress_note());
       // (The last checkpoint comes after the loop, whatever the schedule says.)
       bool due = options_.checkpoints && !job_->evaluation_due() && !job_->finished() && schedule.due(job_->progress());
+      // Rank 0's schedule decides (its evaluation state and clock are the run's).
       if (options_.group) due = options_.group->from_main(due ? 1.0 : 0.0, "the checkpoint decision") > 0;
       if (due) {
         checkpoint();

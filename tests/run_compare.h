@@ -1,6 +1,8 @@
-// Comparing two runs' files without what depends on the clock (wall time).
+// Comparing two runs' files without what depends on the clock (wall time), and reading their logs.
 #pragma once
 
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -8,6 +10,12 @@
 #include "core/scalars.h"
 
 namespace mvrl_test {
+
+// A whole file as a string ("" when missing): logs for INFO().
+inline std::string read_text(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
 
 // scalars.csv as "step,tag,value" rows, wall time dropped.
 inline std::vector<std::string> rows_without_wall_time(const std::string& file) {

@@ -10,6 +10,7 @@
 #include <future>
 #include <thread>
 
+#include "algorithms/ddpg_her/ddpg_her_agent.h"
 #include "algorithms/gradient_step.h"
 #include "algorithms/multi_view_model/learner.h"
 #include "algorithms/ppo/ppo_agent.h"
@@ -253,10 +254,6 @@ int shell(const std::string& cmd) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
-std::string read_text(const std::string& f) {
-  std::ifstream in(f);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
 
 
 std::string ddppo_config(const std::string& dir, int64_t total) {
@@ -279,6 +276,8 @@ std::string ddppo_config(const std::string& dir, int64_t total) {
 }
 
 // Both ranks of `args` (rank 1 in the background); the exit status of each.
+// (timeout --foreground: without it, timeout passes a signal on to the
+// child and to its process group, and a second SIGTERM aborts at once.)
 // `stop_when`: a path; once it exists, rank 0 alone gets SIGTERM.
 std::pair<int, int> run_two_ranks(const std::string& args, const std::string& log_prefix,
                                   const std::string& stop_when = "") {
@@ -289,10 +288,10 @@ std::pair<int, int> run_two_ranks(const std::string& args, const std::string& lo
   std::string stop;
   if (!stop_when.empty())
     stop = "for i in $(seq 1200); do [ -e " + stop_when + " ] && break; sleep 0.05; done; kill -TERM $q; ";
-  const int rc0 = shell(env + " RANK=1 timeout 300 " + exe + " " + args + " > " + log_prefix + "_1.log 2>&1 & p=$!; " +
-                        env + " RANK=0 timeout 300 " + exe + " " + args + " > " + log_prefix + "_0.log 2>&1 & q=$!; " +
+  const int rc0 = shell(env + " RANK=1 timeout --foreground 300 " + exe + " " + args + " > " + log_prefix + "_1.log 2>&1 & p=$!; " +
+                        env + " RANK=0 timeout --foreground 300 " + exe + " " + args + " > " + log_prefix + "_0.log 2>&1 & q=$!; " +
                         stop + "wait $q; r=$?; wait $p; echo $? > " + status + "; exit $r");
-  return {rc0, std::stoi(read_text(status))};
+  return {rc0, std::stoi(mvrl_test::read_text(status))};
 }
 
 }  // namespace
@@ -303,16 +302,16 @@ TEST_CASE("distributed: a 2-rank run of mvrl_policy_learning resumes exactly, an
   // Straight through, against stopped by a signal to rank 0 and resumed.
   const std::string cfg = ddppo_config(dir, 8192);
   auto [a0, a1] = run_two_ranks(cfg + " --out " + dir + "/straight", dir + "/straight");
-  INFO(read_text(dir + "/straight_0.log") << read_text(dir + "/straight_1.log"));
+  INFO(mvrl_test::read_text(dir + "/straight_0.log") << mvrl_test::read_text(dir + "/straight_1.log"));
   REQUIRE(a0 == 0);
   REQUIRE(a1 == 0);
   const std::string run = "/mv-mf/seed_0";
   auto [b0, b1] = run_two_ranks(cfg + " --out " + dir + "/resumed", dir + "/first", dir + "/resumed" + run + "/rank_1/checkpoints");
-  INFO(read_text(dir + "/first_0.log") << read_text(dir + "/first_1.log"));
+  INFO(mvrl_test::read_text(dir + "/first_0.log") << mvrl_test::read_text(dir + "/first_1.log"));
   REQUIRE(b0 == 130);  // both stop (rank 1 by agreement), with their checkpoints
   REQUIRE(b1 == 130);
   auto [c0, c1] = run_two_ranks("--resume " + dir + "/resumed", dir + "/second");
-  INFO(read_text(dir + "/second_0.log") << read_text(dir + "/second_1.log"));
+  INFO(mvrl_test::read_text(dir + "/second_0.log") << mvrl_test::read_text(dir + "/second_1.log"));
   REQUIRE(c0 == 0);
   REQUIRE(c1 == 0);
   const json summary = load_json_file(dir + "/straight" + run + "/summary.json");
@@ -331,10 +330,10 @@ TEST_CASE("distributed: a 2-rank run of mvrl_policy_learning resumes exactly, an
                           " MVRL_DIST_TIMEOUT_S=20";
   const std::string long_cfg = ddppo_config(dir, 50000000);
   const int rc = shell(env + " RANK=1 " + exe + " " + long_cfg + " --out " + dir + "/killed > " + dir + "/k1.log 2>&1 & p=$!; " +
-                       env + " RANK=0 timeout 120 " + exe + " " + long_cfg + " --out " + dir + "/killed > " + dir +
+                       env + " RANK=0 timeout --foreground 120 " + exe + " " + long_cfg + " --out " + dir + "/killed > " + dir +
                        "/k0.log 2>&1 & q=$!; " + "for i in $(seq 600); do [ -e " + dir + "/killed" + run +
                        "/rank_1/checkpoints ] && break; sleep 0.1; done; kill -9 $p; wait $q");
-  const std::string log0 = read_text(dir + "/k0.log");
+  const std::string log0 = mvrl_test::read_text(dir + "/k0.log");
   INFO(log0);
   CHECK(rc == 1);  // an error, not 124 (the timeout) or 0
   CHECK(log0.find("rank 0 of 2") != std::string::npos);
@@ -427,4 +426,54 @@ TEST_CASE("distributed: multi-view learners on 2 ranks start from rank 0's model
     moved = std::max(moved, (p0[i] - before[i]).abs().max().item<double>());
   }
   CHECK(moved > 1e-4);
+}
+
+TEST_CASE("distributed: DDPG+HER on 2 ranks keeps identical networks and normalisers and counts both ranks' steps",
+          "[distributed][ddpg_her]") {
+  json j = {{"name", "parking"}, {"views", {{{"name", "original"}, {"type", "identity"}}}}};
+  ConfigReader reader(j, "env");
+  const EnvConfig env = read_env_config(reader);
+  DdpgHerConfig c;
+  c.hidden = {32, 32};
+  c.batch_size = 32;
+  c.batches = 4;
+  c.steps_per_cycle = 20;
+  auto agent = [&](uint64_t init) {
+    torch::manual_seed(init);  // different initial networks: rank 0's must win
+    auto vec = make_training_vec_env(env, ViewSchedule::fixed(0), 2);
+    const std::shared_ptr<const Env> proto = make_goal_env(env, "DDPG+HER");
+    auto adapter = ObservationAdapter::single(observation_part_spaces(vec->view_spaces(), as_goal_env(*proto)->goal_dim()), 0);
+    return std::make_unique<DdpgHerAgent>(c, adapter, proto, std::move(vec), 10000, "train/", 3);
+  };
+  auto a0 = agent(1), a1 = agent(2);
+  auto [g0, g1] = connect_pair();
+  const std::string dir = mvrl_test::temp_dir("ddpg_dp");
+  ScalarWriter log0(dir + "/r0.csv"), log1(dir + "/r1.csv");
+  auto train = [](DdpgHerAgent& a, ScalarWriter& log) {
+    int64_t steps = 0;
+    for (int i = 0; i < 6; ++i) steps += a.iterate(log, steps);
+    return steps;
+  };
+  auto other = std::async(std::launch::async, [&, g = g1] {
+    a1->set_data_parallel(g, 3);
+    return train(*a1, log1);
+  });
+  a0->set_data_parallel(g0, 3);
+  const int64_t steps0 = train(*a0, log0);
+  CHECK(other.get() == steps0);
+  CHECK(steps0 == 6 * 20 * 2 * 2);  // cycles x steps x envs x ranks
+  CHECK(a0->interactions() == steps0);
+  CHECK(a0->updates() > 0);  // once every rank holds a finished episode
+  CHECK(a1->updates() == a0->updates());
+  // The same actor and normalisers on both ranks: the same actions for the same inputs.
+  torch::manual_seed(11);
+  const int64_t goal_dim = as_goal_env(*make_goal_env(env, "DDPG+HER"))->goal_dim();
+  const int64_t obs_dim =
+      observation_part_spaces(make_training_vec_env(env, ViewSchedule::fixed(0), 1)->view_spaces(), goal_dim)[0].flat_size();
+  const torch::Tensor obs = torch::randn({16, obs_dim}), goal = torch::randn({16, goal_dim});
+  const torch::Tensor u0 = a0->actions(obs, goal, /*explore=*/false), u1 = a1->actions(obs, goal, false);
+  CHECK(torch::equal(u0, u1));
+  // Against an agent built with rank 0's seed and never trained: training moved it.
+  auto untrained = agent(1);
+  CHECK_FALSE(torch::equal(untrained->actions(obs, goal, false), u0));
 }

@@ -72,6 +72,33 @@ TEST_CASE("parallel runs: --jobs 2 gives the serial summary and every run's scal
   CHECK(load_json_file(dir + "/jobs/summary.json") == load_json_file(dir + "/serial/summary.json"));
 }
 
+TEST_CASE("parallel runs: a --jobs run stopped by a signal and resumed with --jobs gives the serial result", "[jobs]") {
+  const std::string dir = temp_dir("jobs_stop");
+  json c = load_json_file(write_config(dir));
+  c["methods"] = {"ppo"};
+  c["total_interactions"] = 40960;
+  c["checkpoint_every"] = 1024;
+  c["eval"]["every"] = 8192;
+  const std::string cfg = dir + "/long.json";
+  std::ofstream(cfg) << c.dump(2);
+  const std::string exe = bin("mvrl_policy_learning");
+  REQUIRE(shell(exe + " " + cfg + " --out " + dir + "/serial > " + dir + "/serial.log 2>&1") == 0);
+  // SIGTERM to the parent once both runs have written a checkpoint.
+  const std::string ck = dir + "/jobs/ppo/seed_";
+  const int rc = shell("bash -c '" + exe + " " + cfg + " --out " + dir + "/jobs --jobs 2 > " + dir +
+                       "/jobs.log 2>&1 & p=$!; for i in $(seq 600); do [ -d " + ck + "0/checkpoints ] && [ -d " + ck +
+                       "1/checkpoints ] && break; sleep 0.05; done; kill -TERM $p; wait $p'");
+  INFO(mvrl_test::read_text(dir + "/jobs.log"));
+  CHECK(rc == 130);
+  REQUIRE(shell(exe + " --resume " + dir + "/jobs --jobs 2 > " + dir + "/resume.log 2>&1") == 0);
+  CHECK(load_json_file(dir + "/jobs/summary.json") == load_json_file(dir + "/serial/summary.json"));
+  for (const char* seed : {"seed_0", "seed_1"}) {
+    CAPTURE(seed);
+    CHECK(rows_without_wall_time(dir + "/jobs/ppo/" + seed + "/scalars.csv") ==
+          rows_without_wall_time(dir + "/serial/ppo/" + seed + "/scalars.csv"));
+  }
+}
+
 TEST_CASE("parallel runs: the pool reports each child's exit and a stop reaches every running child", "[jobs]") {
   const std::string dir = temp_dir("pool");
   std::vector<WorkerTask> tasks = {

@@ -538,6 +538,12 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
                        {"threads", x.threads},
                        {"device", x.device},
                        {"data_parallel_ranks", world},
+                       // What a data-parallel step all-reduces (float32 gradients; docs/scaling.md).
+                       {"parameters", [&] {
+                          int64_t n = 0;
+                          for (const auto& q : learner.model()->parameters()) n += q.numel();
+                          return n;
+                        }()},
                        {"batch", x.learner.batch},
                        {"frames_per_sequence", x.learner.length + 1},
                        {"prediction_loss", pixel ? "pixel" : "latent"},

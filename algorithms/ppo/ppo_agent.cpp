@@ -50,20 +50,34 @@ void PpoAgent::set_data_parallel(std::shared_ptr<DataParallelGroup> group, uint6
 }
 
 void PpoAgent::update_normalizer(const torch::Tensor& x) {
-  if (!group_) {
-    normalizer_->update(x);
-    return;
-  }
-  // [n, sum, sum of squares] of this rank's batch, summed over ranks.
+  normalizer_->update(x);
+  if (!group_) return;
+  // [n, sum, sum of squares] of this rank's rollout so far, merged over ranks at its end.
   const torch::Tensor b = x.to(torch::kFloat64).reshape({x.size(0), -1});
-  torch::Tensor m = torch::cat({torch::full({1}, static_cast<double>(b.size(0)), torch::kFloat64), b.sum(0),
-                                (b * b).sum(0)});
-  group_->all_reduce_sum(m, "the observation normaliser's batch moments");
-  const int64_t d = b.size(1);
+  const torch::Tensor m = torch::cat({torch::full({1}, static_cast<double>(b.size(0)), torch::kFloat64),
+                                      b.sum(0).cpu(), (b * b).sum(0).cpu()});
+  rollout_moments_ = rollout_moments_.defined() ? rollout_moments_ + m : m;
+}
+
+void PpoAgent::merge_rollout_normalizer(const std::vector<torch::Tensor>& at_start) {
+  torch::Tensor m = rollout_moments_.defined() ? rollout_moments_
+                                               : torch::zeros({1 + 2 * normalizer_->options.dim()}, torch::kFloat64);
+  rollout_moments_ = torch::Tensor();
+  group_->all_reduce_sum(m, "the observation normaliser's rollout moments");
+  // Back to the state before the rollout, then every rank's rollout as one
+  // batch: the parallel-variance merge is exact, so this is the normaliser a
+  // one-process run has after stepping all the ranks' envs.
+  torch::NoGradGuard no_grad;
+  normalizer_->mean.copy_(at_start[0]);
+  normalizer_->var.copy_(at_start[1]);
+  normalizer_->count.copy_(at_start[2]);
+  const int64_t d = normalizer_->options.dim();
   const double n = m[0].item<double>();
+  if (n <= 0) return;
   const torch::Tensor mean = m.slice(0, 1, 1 + d) / n;
   const torch::Tensor var = (m.slice(0, 1 + d, 1 + 2 * d) / n - mean * mean).clamp_min(0.0);
-  normalizer_->update_moments(n, mean, var);
+  const auto dev = normalizer_->mean.device();
+  normalizer_->update_moments(n, mean.to(dev), var.to(dev));
 }
 
 std::vector<AdvantageNorm> PpoAgent::merged_advantage_norms(const torch::Tensor& flat_advantages,
@@ -141,6 +155,11 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
   bool* starts_p = starts.data_ptr<bool>();
   float* trunc_values_p = trunc_values.data_ptr<float>();
   if (fused_) fused_->prepare_act();
+  // Data-parallel: each rank normalises with its own running statistics
+  // during the rollout; at its end all ranks merge (one all-reduce).
+  std::vector<torch::Tensor> normalizer_at_start;
+  if (group_ && config_.normalize_observations)
+    normalizer_at_start = {normalizer_->mean.clone(), normalizer_->var.clone(), normalizer_->count.clone()};
   for (int64_t t = 0; t < T; ++t) {
     const torch::Tensor x = observe(obs_, /*update_normalizer=*/true);
     if (config_.recurrent) {
@@ -199,6 +218,7 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
     obs_ = std::move(s.obs);
     starts_ = ended;
   }
+  if (!normalizer_at_start.empty()) merge_rollout_normalizer(normalizer_at_start);
   Rollout r;
   r.obs = torch::stack(obs);
   r.actions = torch::stack(actions);

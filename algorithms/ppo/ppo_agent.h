@@ -121,8 +121,10 @@ class PpoAgent : public Agent {
   // shards, one all-reduce for the epoch (empty without a group).
   std::vector<AdvantageNorm> merged_advantage_norms(const torch::Tensor& flat_advantages,
                                                     const std::vector<torch::Tensor>& minibatch_rows);
-  // The normaliser's update with every rank's batch (one all-reduce).
+  // The normaliser's update with a batch (data-parallel: also kept in
+  // rollout_moments_ for merge_rollout_normalizer at the rollout's end).
   void update_normalizer(const torch::Tensor& x);
+  void merge_rollout_normalizer(const std::vector<torch::Tensor>& at_start);
 
   PpoConfig config_;
   ObservationAdapter adapter_;
@@ -135,6 +137,7 @@ class PpoAgent : public Agent {
   PpoPolicy policy_;
   std::shared_ptr<DataParallelGroup> group_;
   int64_t world_ = 1;
+  torch::Tensor rollout_moments_;  // data-parallel: [n, sum, sum of squares] of this rank's rollout so far
   int64_t total_interactions_ = 0;
   int64_t total_updates_ = 1;
   int64_t updates_ = 0;
