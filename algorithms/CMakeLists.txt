@@ -22,6 +22,8 @@ add_library(mvrl_algorithms STATIC
   mv_pt/mv_pt_trainer.cpp
   mv_pt/random_rollouts.cpp
   policy_learning.cpp
+  policy_learning_parallel.cpp
+  policy_learning_run.cpp
   flat_adam.cpp
   planning/planners.cpp
   obs_adapter.cpp
