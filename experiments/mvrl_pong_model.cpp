@@ -6,9 +6,10 @@
 
 namespace {
 
-const char* kUsage = "usage: mvrl_pong_model CONFIG.json [--set KEY.PATH=VALUE]... [--out RUN_DIR [--overwrite]] [--resume RUN_DIR] [--check]";
+const char* kUsage = "usage: mvrl_pong_model CONFIG.json [--set KEY.PATH=VALUE]... [--out RUN_DIR [--overwrite]] [--resume RUN_DIR] [--check] [--jobs N]\n"
+    "  --jobs N   run the view pairs (and World Models) as N processes at a time (each with the config's \"threads\")";
 
-int body(int argc, char** argv) { return mvrl::run_pong_model(mvrl::parse_experiment_args(argc, argv, kUsage)); }
+int body(int argc, char** argv) { return mvrl::run_pong_model(mvrl::parse_experiment_args(argc, argv, kUsage, /*parallel_runs=*/true)); }
 
 }  // namespace
 

@@ -99,6 +99,38 @@ TEST_CASE("parallel runs: a --jobs run stopped by a signal and resumed with --jo
   }
 }
 
+TEST_CASE("parallel runs: mvrl_pong_model --jobs 2 gives the serial pairs and World Models, row for row", "[jobs]") {
+  const std::string dir = temp_dir("pong_jobs");
+  const std::string sets =
+      " --set threads=1 --set iterations=2 --set eval.every=1 --set checkpoint_every=1"
+      " --set 'partners=[\"transposed\",\"mirror\"]' --set world_models.vae_updates=4"
+      " --set world_models.rnn_updates=2 --set world_models.checkpoint_every=2"
+      " --set data.file='\"" + dir + "/train.mvds\"' --set data.collect.episodes=1"
+      " --set validation_data.file='\"" + dir + "/validation.mvds\"' --set validation_data.collect.episodes=1";
+  const std::string run = bin("mvrl_pong_model") + " " + std::string(MVRL_SOURCE_DIR) +
+                          "/experiments/configs/pong_model_quick.json" + sets;
+  // The parallel run first: its parent collects the datasets before any worker starts.
+  REQUIRE(shell(run + " --out " + dir + "/jobs --jobs 2 > " + dir + "/jobs.log 2>&1") == 0);
+  REQUIRE(shell(run + " --out " + dir + "/serial > " + dir + "/serial.log 2>&1") == 0);
+  for (const char* r : {"original-transposed", "original-mirror", "world_models"}) {
+    CAPTURE(r);
+    const auto serial_rows = rows_without_wall_time(dir + "/serial/" + r + "/scalars.csv");
+    CHECK(serial_rows.size() > 4);
+    CHECK(rows_without_wall_time(dir + "/jobs/" + r + "/scalars.csv") == serial_rows);
+    CHECK(std::filesystem::exists(dir + "/jobs/" + r + "/worker.log"));
+  }
+  const json a = load_json_file(dir + "/serial/summary.json"), b = load_json_file(dir + "/jobs/summary.json");
+  CHECK(a["pairs"].size() == 2);
+  CHECK(b["pairs"].size() == a["pairs"].size());
+  for (const auto& [pair, s] : a["pairs"].items()) {
+    CAPTURE(pair);
+    json x = s, y = b["pairs"][pair];
+    for (json* j : {&x, &y}) j->erase("wall_time_s");
+    CHECK(x == y);
+  }
+  CHECK(std::filesystem::exists(dir + "/jobs/plots/figure3.png"));
+}
+
 TEST_CASE("parallel runs: the pool reports each child's exit and a stop reaches every running child", "[jobs]") {
   const std::string dir = temp_dir("pool");
   std::vector<WorkerTask> tasks = {

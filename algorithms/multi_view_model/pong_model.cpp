@@ -2,7 +2,9 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 
@@ -24,6 +26,7 @@
 #include "core/run_loop.h"
 #include "core/scalars.h"
 #include "core/signals.h"
+#include "core/worker_pool.h"
 #include "envs/pong/collect.h"
 #include "envs/pong/sequence_loader.h"
 #include "envs/views/pong_views.h"
@@ -593,6 +596,61 @@ void check_config(const Config& x) {
     MdnRnn(MdnRnnOptions(x.latent_dim, actions).hidden(x.world_models.rnn_hidden).mixtures(x.world_models.mixtures));
 }
 
+// The runs of the experiment, by directory name: one per view pair
+// ("original-<partner>"), then "world_models" when enabled.
+std::vector<std::string> run_names(const Config& x) {
+  std::vector<std::string> out;
+  for (const auto& partner : x.partners) out.push_back("original-" + partner);
+  if (x.world_models_enabled) out.push_back("world_models");
+  return out;
+}
+
+// --jobs: every run without a summary.json as a child process of this
+// executable (--resume ROOT --worker NAME), at most `jobs` at a time; the
+// caller then aggregates from the runs' summary.json files as a resumed run
+// does. Returns an exit code.
+int run_in_parallel(const Config& x, const std::string& root, int jobs) {
+  std::vector<WorkerTask> tasks;
+  const std::string exe = self_executable();
+  for (const auto& name : run_names(x)) {
+    const std::string dir = root + "/" + name;
+    if (fs::exists(dir + "/summary.json")) continue;
+    fs::create_directories(dir);
+    tasks.push_back({name, {exe, "--resume", root, "--worker", name}, dir + "/worker.log"});
+  }
+  if (tasks.empty()) return 0;
+  std::fprintf(stderr, "%zu run(s), %d at a time (each with \"threads\": %d); each run's output is in its worker.log\n",
+               tasks.size(), std::min<int>(jobs, static_cast<int>(tasks.size())), x.threads);
+  WorkerEvents events;
+  size_t done = 0;
+  events.started = [&](size_t i) { std::fprintf(stderr, "[jobs] started %s\n", tasks[i].label.c_str()); };
+  events.finished = [&](size_t i, const WorkerOutcome& o) {
+    std::fprintf(stderr, "[jobs %zu/%zu] %s: %s\n", ++done, tasks.size(), tasks[i].label.c_str(),
+                 o.exit_code == 130 ? "stopped, checkpoint written" : o.describe().c_str());
+  };
+  events.poll = [&](const std::vector<size_t>& running) {
+    for (size_t i : running)
+      std::fprintf(stderr, "[jobs] %s: %s\n", tasks[i].label.c_str(), last_line_of(tasks[i].log_file).c_str());
+  };
+  const auto outcomes = run_workers(tasks, jobs, events);
+  int stopped = 0, broken = 0;
+  for (const auto& o : outcomes) {
+    if (!o.started || o.exit_code == 130 || o.signal == SIGTERM) ++stopped;
+    else if (!o.ok()) ++broken;
+  }
+  if (broken > 0) {
+    std::fprintf(stderr, "%d run(s) ended with an error (see their worker.log); continue with --resume %s\n", broken,
+                 root.c_str());
+    return 1;
+  }
+  if (stopped > 0) {
+    std::fprintf(stderr, "stopped (%d run(s) not finished); continue with: --resume %s --jobs %d\n", stopped,
+                 root.c_str(), jobs);
+    return 130;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int run_pong_model(const ExperimentArgs& args) {
@@ -609,19 +667,35 @@ int run_pong_model(const ExperimentArgs& args) {
   // Data-parallel: the benchmark only, so far (rank r > 0 opens a run directory of its own beside it, RUN_DIR.rank_<r>).
   const DistributedOptions dist = distributed_options_from_env();
   if (dist.world_size > 1) {
+    if (args.jobs > 1) throw std::invalid_argument("--jobs and WORLD_SIZE: use one or the other");
     if (x.benchmark_minibatches == 0)
       throw std::invalid_argument("WORLD_SIZE=" + std::to_string(dist.world_size) +
                                   ": the Pong model runs data-parallel in its benchmark only (benchmark.minibatches > 0)");
     set_data_parallel_group(DataParallelGroup::connect(dist));
     if (dist.rank > 0) root += ".rank_" + std::to_string(dist.rank);
   }
-  const auto lock = open_run_dir(root, !args.resume.empty(), args.overwrite);
+  const std::vector<std::string> names = run_names(x);
+  if (!args.worker.empty() && std::find(names.begin(), names.end(), args.worker) == names.end())
+    throw std::invalid_argument("--worker " + args.worker + ": not a run of this config (one of its view pairs " +
+                                "original-<partner>, or world_models)");
+  // A --jobs worker: the parent holds the lock, wrote config.json and collected the datasets.
+  std::unique_ptr<RunDirLock> lock;
+  if (args.worker.empty()) lock = open_run_dir(root, !args.resume.empty(), args.overwrite);
   install_stop_handler();
+  if (!args.worker.empty()) stop_with_parent();
   RunDir top(root);
-  write_json_atomic(top.config_file(), x.resolved);
+  if (args.worker.empty()) write_json_atomic(top.config_file(), x.resolved);
   auto train = open_dataset(x.train);
   if (x.benchmark_minibatches > 0) return run_benchmark(x, train, top);
   auto validation = open_dataset(x.validation);
+  if (args.jobs > 1 && args.worker.empty()) {
+    const int rc = run_in_parallel(x, root, args.jobs);
+    if (rc != 0) return rc;
+  }
+  // Done before: by an earlier session (--resume) or by --jobs workers just now.
+  auto done = [&](const std::string& dir) {
+    return args.worker.empty() && (!args.resume.empty() || args.jobs > 1) && fs::exists(dir + "/summary.json");
+  };
   std::fprintf(stderr, "%s: %zu pair(s), %lld iterations each (%lld + %lld minibatches of %lld x %lld), writing %s\n",
                x.name.c_str(), x.partners.size(), static_cast<long long>(x.iterations),
                static_cast<long long>(x.learner.prediction_minibatches),
@@ -632,9 +706,10 @@ int run_pong_model(const ExperimentArgs& args) {
   std::vector<std::string> pair_dirs;
   for (const auto& partner : x.partners) {
     const std::string dir = root + "/original-" + partner;
+    if (!args.worker.empty() && args.worker != "original-" + partner) continue;
     pair_dirs.push_back(dir);
     json s;
-    if (!args.resume.empty() && fs::exists(dir + "/summary.json")) {
+    if (done(dir)) {
       s = load_json_file(dir + "/summary.json");
     } else {
       const PairResult r = run_pair(x, partner, train, validation, dir, !args.resume.empty());
@@ -646,28 +721,31 @@ int run_pong_model(const ExperimentArgs& args) {
     }
     summary["pairs"][s["pair"].get<std::string>()] = s;
   }
-  // Every pair's reconstruction grid in one picture.
-  std::vector<cv::Mat> grids;
-  for (const auto& d : pair_dirs) {
-    cv::Mat m = cv::imread(d + "/images/reconstructions.png", cv::IMREAD_GRAYSCALE);
-    if (!m.empty() && (grids.empty() || m.cols == grids.front().cols)) grids.push_back(m);
+  if (!args.worker.empty() && args.worker != "world_models") return 0;  // the pair's own summary is written
+  if (args.worker.empty()) {  // the experiment's pictures, from every pair
+    // Every pair's reconstruction grid in one picture.
+    std::vector<cv::Mat> grids;
+    for (const auto& d : pair_dirs) {
+      cv::Mat m = cv::imread(d + "/images/reconstructions.png", cv::IMREAD_GRAYSCALE);
+      if (!m.empty() && (grids.empty() || m.cols == grids.front().cols)) grids.push_back(m);
+    }
+    if (!grids.empty()) {
+      cv::Mat all;
+      cv::vconcat(grids, all);
+      cv::imwrite(top.plots_dir() + "/reconstructions_all_pairs.png", all);
+    }
+    PlotOptions opt;
+    opt.tag_prefixes = {"pair/"};
+    opt.xlabel = "iteration";
+    opt.output = top.plots_dir() + "/figure3.png";
+    opt.title = x.name + ": pairwise models Go-{Gt,Gh,Gc,Gm} (L_p, L_r per minibatch; L_t, L_pt on held-out data)";
+    const std::string fig3 = plot_runs(pair_dirs, opt);
+    if (!fig3.empty()) summary["figure3"] = fig3;
   }
-  if (!grids.empty()) {
-    cv::Mat all;
-    cv::vconcat(grids, all);
-    cv::imwrite(top.plots_dir() + "/reconstructions_all_pairs.png", all);
-  }
-  PlotOptions opt;
-  opt.tag_prefixes = {"pair/"};
-  opt.xlabel = "iteration";
-  opt.output = top.plots_dir() + "/figure3.png";
-  opt.title = x.name + ": pairwise models Go-{Gt,Gh,Gc,Gm} (L_p, L_r per minibatch; L_t, L_pt on held-out data)";
-  const std::string fig3 = plot_runs(pair_dirs, opt);
-  if (!fig3.empty()) summary["figure3"] = fig3;
 
   if (x.world_models_enabled) {
     const std::string dir = root + "/world_models";
-    if (!args.resume.empty() && fs::exists(dir + "/summary.json")) {
+    if (done(dir)) {
       summary["world_models"] = load_json_file(dir + "/summary.json");
     } else {
       const WorldModelsContext context{train, validation, x.eval.batch, x.eval.length, x.seed, x.latent_dim,
@@ -680,6 +758,7 @@ int run_pong_model(const ExperimentArgs& args) {
       summary["world_models"] = wm.summary;
     }
   }
+  if (!args.worker.empty()) return 0;
   write_json_atomic(top.summary_file(), summary);
   std::printf("%s\n", summary.dump(2).c_str());
   return 0;
