@@ -279,8 +279,9 @@ std::string ddppo_config(const std::string& dir, int64_t total) {
 // (timeout --foreground: without it, timeout passes a signal on to the
 // child and to its process group, and a second SIGTERM aborts at once.)
 // `stop_when`: a path; once it exists, rank 0 alone gets SIGTERM.
+// `rank1_args`: rank 1's own arguments (default: `args`).
 std::pair<int, int> run_two_ranks(const std::string& args, const std::string& log_prefix,
-                                  const std::string& stop_when = "") {
+                                  const std::string& stop_when = "", const std::string& rank1_args = "") {
   const std::string exe = std::string(MVRL_BIN_DIR) + "/mvrl_policy_learning";
   const std::string env = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(next_port()) +
                           " MVRL_DIST_TIMEOUT_S=30";
@@ -288,7 +289,7 @@ std::pair<int, int> run_two_ranks(const std::string& args, const std::string& lo
   std::string stop;
   if (!stop_when.empty())
     stop = "for i in $(seq 1200); do [ -e " + stop_when + " ] && break; sleep 0.05; done; kill -TERM $q; ";
-  const int rc0 = shell(env + " RANK=1 timeout --foreground 300 " + exe + " " + args + " > " + log_prefix + "_1.log 2>&1 & p=$!; " +
+  const int rc0 = shell(env + " RANK=1 timeout --foreground 300 " + exe + " " + (rank1_args.empty() ? args : rank1_args) + " > " + log_prefix + "_1.log 2>&1 & p=$!; " +
                         env + " RANK=0 timeout --foreground 300 " + exe + " " + args + " > " + log_prefix + "_0.log 2>&1 & q=$!; " +
                         stop + "wait $q; r=$?; wait $p; echo $? > " + status + "; exit $r");
   return {rc0, std::stoi(mvrl_test::read_text(status))};
@@ -476,4 +477,25 @@ TEST_CASE("distributed: DDPG+HER on 2 ranks keeps identical networks and normali
   // Against an agent built with rank 0's seed and never trained: training moved it.
   auto untrained = agent(1);
   CHECK_FALSE(torch::equal(untrained->actions(obs, goal, false), u0));
+}
+
+TEST_CASE("distributed: a rank with a run directory of its own refuses an earlier run's shard without --overwrite",
+          "[distributed][experiment]") {
+  const std::string dir = mvrl_test::temp_dir("ddppo_shard");
+  const std::string cfg = ddppo_config(dir, 1024), shard = dir + "/one/mv-mf/seed_0/rank_1";
+  // Rank 1 writes under a directory of its own, as on another machine.
+  auto [a0, a1] = run_two_ranks(cfg + " --out " + dir + "/zero", dir + "/a", "", cfg + " --out " + dir + "/one");
+  REQUIRE(a0 == 0);
+  REQUIRE(a1 == 0);
+  REQUIRE(std::filesystem::exists(shard + "/checkpoints"));
+  auto [b0, b1] = run_two_ranks(cfg + " --out " + dir + "/zero --overwrite", dir + "/b", "", cfg + " --out " + dir + "/one");
+  const std::string log1 = mvrl_test::read_text(dir + "/b_1.log");
+  INFO(log1);
+  CHECK(b1 == 2);
+  CHECK(log1.find("holds an earlier run's shard; pass --overwrite") != std::string::npos);
+  CHECK(b0 == 1);  // its peer went away
+  auto [c0, c1] = run_two_ranks(cfg + " --out " + dir + "/zero --overwrite", dir + "/c", "",
+                                cfg + " --out " + dir + "/one --overwrite");
+  CHECK(c0 == 0);
+  CHECK(c1 == 0);
 }
