@@ -1,8 +1,6 @@
 #include <algorithm>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
-#include <thread>
 
 #include "algorithms/policy_learning_detail.h"
 #include "core/signals.h"
@@ -85,47 +83,7 @@ int run_in_parallel(const Experiment& x, const std::string& root, int jobs) {
                        {exe, "--resume", root, "--worker", m + ":" + std::to_string(s)},
                        dir + "/worker.log"});
     }
-  if (tasks.empty()) return 0;
-  const unsigned cores = std::thread::hardware_concurrency();
-  const int parallel = std::min<int>(jobs, static_cast<int>(tasks.size()));
-  if (cores > 0 && static_cast<unsigned>(parallel * x.threads) > cores)
-    std::fprintf(stderr, "warning: --jobs %d x threads %d = %d threads on %u cores: the runs will slow each other "
-                 "(set \"threads\" to %u or fewer)\n", parallel, x.threads, parallel * x.threads, cores,
-                 std::max(1u, cores / static_cast<unsigned>(parallel)));
-  std::fprintf(stderr, "%zu run(s), %d at a time; each run's output is in its worker.log\n", tasks.size(), parallel);
-  size_t done = 0;
-  WorkerEvents events;
-  events.started = [&](size_t i) {
-    std::fprintf(stderr, "[jobs] started %s (%s)\n", tasks[i].label.c_str(), tasks[i].log_file.c_str());
-  };
-  events.finished = [&](size_t i, const WorkerOutcome& o) {
-    ++done;
-    std::string what = o.describe();
-    if (o.exit_code == 130) what = "stopped, checkpoint written";
-    else if (o.signal == SIGTERM && stop_requested()) what = "stopped while starting (nothing to keep)";
-    else if (!o.ok()) what += "; last line of its log: " + last_line_of(tasks[i].log_file);
-    std::fprintf(stderr, "[jobs %zu/%zu] %s: %s\n", done, tasks.size(), tasks[i].label.c_str(), what.c_str());
-  };
-  events.poll = [&](const std::vector<size_t>& running) {
-    for (size_t i : running)
-      std::fprintf(stderr, "[jobs] %s: %s\n", tasks[i].label.c_str(), last_line_of(tasks[i].log_file).c_str());
-  };
-  const std::vector<WorkerOutcome> outcomes = run_workers(tasks, jobs, events);
-  int stopped = 0, broken = 0;
-  for (size_t i = 0; i < tasks.size(); ++i) {
-    if (!outcomes[i].started || outcomes[i].exit_code == 130 || outcomes[i].signal == SIGTERM) ++stopped;
-    else if (!outcomes[i].ok()) ++broken;
-  }
-  if (broken > 0) {
-    std::fprintf(stderr, "%d run(s) ended with an error (see their worker.log); the others are kept: continue with "
-                 "--resume %s\n", broken, root.c_str());
-    return 1;
-  }
-  if (stopped > 0) {
-    std::fprintf(stderr, "stopped (%d run(s) not finished); continue with: --resume %s\n", stopped, root.c_str());
-    return 130;
-  }
-  return 0;
+  return run_experiment_jobs(tasks, jobs, x.threads, root);
 }
 
 }  // namespace mvrl::policy_learning

@@ -7,8 +7,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -130,6 +132,51 @@ std::vector<WorkerOutcome> run_workers(const std::vector<WorkerTask>& tasks, int
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   return out;
+}
+
+int run_experiment_jobs(const std::vector<WorkerTask>& tasks, int jobs, int threads_per_job, const std::string& root) {
+  if (tasks.empty()) return 0;
+  const unsigned cores = std::thread::hardware_concurrency();
+  const int parallel = std::min<int>(jobs, static_cast<int>(tasks.size()));
+  if (cores > 0 && static_cast<unsigned>(parallel * threads_per_job) > cores)
+    std::fprintf(stderr, "warning: --jobs %d x threads %d = %d threads on %u cores: the runs will slow each other "
+                 "(set \"threads\" to %u or fewer)\n", parallel, threads_per_job, parallel * threads_per_job, cores,
+                 std::max(1u, cores / static_cast<unsigned>(parallel)));
+  std::fprintf(stderr, "%zu run(s), %d at a time; each run's output is in its worker.log\n", tasks.size(), parallel);
+  size_t done = 0;
+  WorkerEvents events;
+  events.started = [&](size_t i) {
+    std::fprintf(stderr, "[jobs] started %s (%s)\n", tasks[i].label.c_str(), tasks[i].log_file.c_str());
+  };
+  events.finished = [&](size_t i, const WorkerOutcome& o) {
+    ++done;
+    std::string what = o.describe();
+    if (o.exit_code == 130) what = "stopped, checkpoint written";
+    else if (o.signal == SIGTERM && stop_requested()) what = "stopped while starting (nothing to keep)";
+    else if (!o.ok()) what += "; last line of its log: " + last_line_of(tasks[i].log_file);
+    std::fprintf(stderr, "[jobs %zu/%zu] %s: %s\n", done, tasks.size(), tasks[i].label.c_str(), what.c_str());
+  };
+  events.poll = [&](const std::vector<size_t>& running) {
+    for (size_t i : running)
+      std::fprintf(stderr, "[jobs] %s: %s\n", tasks[i].label.c_str(), last_line_of(tasks[i].log_file).c_str());
+  };
+  const std::vector<WorkerOutcome> outcomes = run_workers(tasks, jobs, events);
+  int stopped = 0, broken = 0;
+  for (const auto& o : outcomes) {
+    if (!o.started || o.exit_code == 130 || o.signal == SIGTERM) ++stopped;
+    else if (!o.ok()) ++broken;
+  }
+  if (broken > 0) {
+    std::fprintf(stderr, "%d run(s) ended with an error (see their worker.log); the others are kept: continue with "
+                 "--resume %s --jobs %d\n", broken, root.c_str(), jobs);
+    return 1;
+  }
+  if (stopped > 0) {
+    std::fprintf(stderr, "stopped (%d run(s) not finished); continue with: --resume %s --jobs %d\n", stopped,
+                 root.c_str(), jobs);
+    return 130;
+  }
+  return 0;
 }
 
 }  // namespace mvrl

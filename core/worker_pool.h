@@ -40,6 +40,14 @@ struct WorkerEvents {
 // signal each: a second would make them exit without a checkpoint).
 std::vector<WorkerOutcome> run_workers(const std::vector<WorkerTask>& tasks, int jobs, const WorkerEvents& events = {});
 
+// An experiment's --jobs: runs `tasks` (each an independent run writing its
+// worker.log) with run_workers, printing one line as each starts and ends
+// and every 30 s the last progress line of each running one; warns when
+// jobs x threads_per_job exceeds the cores. Returns the exit code: 0 when
+// every run finished, 130 when a stop left some unfinished, 1 when one
+// failed; the last two say how to continue (--resume `root` --jobs N).
+int run_experiment_jobs(const std::vector<WorkerTask>& tasks, int jobs, int threads_per_job, const std::string& root);
+
 // For a child of run_workers: SIGTERM (a clean stop, with the stop handler
 // installed) when the parent dies, and a stop request now if it already has.
 void stop_with_parent();

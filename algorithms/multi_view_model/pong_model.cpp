@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 
@@ -618,37 +617,7 @@ int run_in_parallel(const Config& x, const std::string& root, int jobs) {
     fs::create_directories(dir);
     tasks.push_back({name, {exe, "--resume", root, "--worker", name}, dir + "/worker.log"});
   }
-  if (tasks.empty()) return 0;
-  std::fprintf(stderr, "%zu run(s), %d at a time (each with \"threads\": %d); each run's output is in its worker.log\n",
-               tasks.size(), std::min<int>(jobs, static_cast<int>(tasks.size())), x.threads);
-  WorkerEvents events;
-  size_t done = 0;
-  events.started = [&](size_t i) { std::fprintf(stderr, "[jobs] started %s\n", tasks[i].label.c_str()); };
-  events.finished = [&](size_t i, const WorkerOutcome& o) {
-    std::fprintf(stderr, "[jobs %zu/%zu] %s: %s\n", ++done, tasks.size(), tasks[i].label.c_str(),
-                 o.exit_code == 130 ? "stopped, checkpoint written" : o.describe().c_str());
-  };
-  events.poll = [&](const std::vector<size_t>& running) {
-    for (size_t i : running)
-      std::fprintf(stderr, "[jobs] %s: %s\n", tasks[i].label.c_str(), last_line_of(tasks[i].log_file).c_str());
-  };
-  const auto outcomes = run_workers(tasks, jobs, events);
-  int stopped = 0, broken = 0;
-  for (const auto& o : outcomes) {
-    if (!o.started || o.exit_code == 130 || o.signal == SIGTERM) ++stopped;
-    else if (!o.ok()) ++broken;
-  }
-  if (broken > 0) {
-    std::fprintf(stderr, "%d run(s) ended with an error (see their worker.log); continue with --resume %s\n", broken,
-                 root.c_str());
-    return 1;
-  }
-  if (stopped > 0) {
-    std::fprintf(stderr, "stopped (%d run(s) not finished); continue with: --resume %s --jobs %d\n", stopped,
-                 root.c_str(), jobs);
-    return 130;
-  }
-  return 0;
+  return run_experiment_jobs(tasks, jobs, x.threads, root);
 }
 
 }  // namespace
