@@ -2,6 +2,7 @@ add_library(mvrl_algorithms STATIC
   ddpg_her/ddpg_her_agent.cpp
   ddpg_her/ddpg_her_config.cpp
   ddpg_her/her_buffer.cpp
+  episode_video.cpp
   evaluation.cpp
   gradient_step.cpp
   multi_view_model/analysis.cpp
@@ -24,6 +25,7 @@ add_library(mvrl_algorithms STATIC
   policy_learning.cpp
   policy_learning_parallel.cpp
   policy_learning_run.cpp
+  trained_run.cpp
   flat_adam.cpp
   planning/planners.cpp
   obs_adapter.cpp

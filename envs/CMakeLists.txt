@@ -5,6 +5,7 @@ add_library(mvrl_envs STATIC
   bullet/racecar_model.cpp
   cartpole.cpp
   env.cpp
+  frames.cpp
   goal_env.cpp
   multi_view_env.cpp
   parking/parking_env.cpp

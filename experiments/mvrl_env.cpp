@@ -23,6 +23,7 @@
 #include "core/progress.h"
 #include "core/run_dir.h"
 #include "envs/pong/pong_env.h"
+#include "envs/frames.h"
 #include "envs/registry.h"
 #include "envs/vec_env.h"
 #include "envs/views/pong_views.h"
@@ -378,39 +379,6 @@ int bench_pong(const Args& a, const EnvConfig& cfg) {
   return 0;
 }
 
-// One picture per step: the raw game, then every view at 3x, labelled (like
-// the paper's figure of Pong variants); and the raw game as a video.
-cv::Mat side_by_side(const cv::Mat& raw_rgb, const MultiViewObs& obs, const MultiViewEnv& env) {
-  const int scale = 3, gap = 8, label = 22;
-  int width = gap + raw_rgb.cols + gap, height = raw_rgb.rows;
-  for (const auto& s : env.view_spaces()) {
-    width += static_cast<int>(s.shape[2]) * scale + gap;
-    height = std::max(height, static_cast<int>(s.shape[1]) * scale);
-  }
-  cv::Mat canvas(label + height + gap, width, CV_8UC3, cv::Scalar(48, 48, 48));
-  cv::Mat raw_bgr;
-  cv::cvtColor(raw_rgb, raw_bgr, cv::COLOR_RGB2BGR);
-  raw_bgr.copyTo(canvas(cv::Rect(gap, label, raw_rgb.cols, raw_rgb.rows)));
-  auto text = [&](const std::string& t, int x) {
-    cv::putText(canvas, t, {x, label - 7}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(235, 235, 235), 1, cv::LINE_AA);
-  };
-  text("raw 210x160", gap);
-  int x = gap + raw_rgb.cols + gap;
-  for (int j = 0; j < env.num_views(); ++j) {
-    const auto& s = env.view_spaces()[static_cast<size_t>(j)];
-    const int h = static_cast<int>(s.shape[1]), w = static_cast<int>(s.shape[2]);
-    cv::Mat v(h, w, CV_32F, const_cast<float*>(obs.views[static_cast<size_t>(j)].data()));
-    cv::Mat v8, big, big3;
-    v.convertTo(v8, CV_8U, 255.0);
-    cv::resize(v8, big, cv::Size(w * scale, h * scale), 0, 0, cv::INTER_NEAREST);
-    cv::cvtColor(big, big3, cv::COLOR_GRAY2BGR);
-    big3.copyTo(canvas(cv::Rect(x, label, big3.cols, big3.rows)));
-    text(env.view_names()[static_cast<size_t>(j)], x);
-    x += big3.cols + gap;
-  }
-  return canvas;
-}
-
 // Any env that can render(): one PNG per step and a video, random actions.
 int render_frames(const Args& a, const EnvConfig& cfg) {
   auto env = make_env(cfg.name, cfg.options);
@@ -463,7 +431,7 @@ int frames(const Args& a) {
     const cv::Mat raw = env->env().render();
     char name[64];
     std::snprintf(name, sizeof name, "/frame_%05lld.png", static_cast<long long>(t));
-    if (!cv::imwrite(a.out + name, side_by_side(raw, obs, *env)))
+    if (!cv::imwrite(a.out + name, frame_with_views(raw, obs, *env)))
       throw std::runtime_error("frames: cannot write " + a.out + name);
     cv::Mat bgr, big;
     cv::cvtColor(raw, bgr, cv::COLOR_RGB2BGR);

@@ -23,6 +23,7 @@
 
 #include "algorithms/evaluation.h"
 #include "algorithms/trainer.h"
+#include "algorithms/trained_run.h"
 #include "core/checkpoint.h"
 #include "core/cli.h"
 #include "core/resume.h"
@@ -132,32 +133,20 @@ int body(int argc, char** argv) {
   std::unique_ptr<Trainer> trainer;
   EnvConfig run_env;  // the policy acts in its run's env, with all its views (MV-MF reads every view)
   if (!a.policy_run.empty()) {
-    RunDir run(a.policy_run);
-    if (!path_exists(run.config_file()))
-      throw std::invalid_argument("--policy-run: no config.json in " + a.policy_run +
-                                  " (expected a method/seed run directory)");
-    std::ifstream in(run.config_file());
-    const json config = json::parse(in);
-    for (const char* key : {"env", "method", "seed", "total_interactions"})
-      if (!config.contains(key))
-        throw std::invalid_argument("--policy-run: " + run.config_file() + " has no \"" + key +
-                                    "\" (expected a method/seed run's config)");
-    env_json = config["env"];
+    TrainedRun run;
+    try {
+      run = load_trained_run(a.policy_run);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--policy-run: ") + e.what());
+    }
+    env_json = run.config["env"];
     const auto& views = env_json.at("views");
     if (views.empty() || views[0].value("type", "") != "identity")
       throw std::invalid_argument("--policy-run: the run's view 0 must be the identity view, to measure the base "
                                   "observation its policy visits");
-    ConfigReader env_reader(env_json, "env");
-    const EnvConfig env_cfg = read_env_config(env_reader);
-    run_env = env_cfg;
-    const std::string method = config["method"].get<std::string>();
-    ConfigReader section(config.value(method, json::object()), method);
-    trainer = make_trainer(method, section,
-                           TrainerContext{env_cfg, config["seed"].get<uint64_t>(), config["total_interactions"]});
-    const std::string latest = latest_checkpoint(run.checkpoints_dir());
-    if (latest.empty()) throw std::invalid_argument("--policy-run: no checkpoint in " + run.checkpoints_dir());
-    CheckpointReader ck(latest, "policy_learning");
-    trainer->load(ck);
+    run_env = run.env;
+    trainer = std::move(run.trainer);
+    const std::string latest = run.checkpoint;
     std::fprintf(stderr, "policy: %s (%lld interactions)\n", latest.c_str(),
                  static_cast<long long>(trainer->interactions()));
   } else {

@@ -48,7 +48,7 @@ target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_
                                               MVRL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 # test_hostile_inputs.cpp runs the executables.
 add_dependencies(mvrl_tests mvrl_policy_learning mvrl_model_based mvrl_pong_model mvrl_pong_collect mvrl_env
-                 mvrl_plot mvrl_gp_bench)
+                 mvrl_plot mvrl_gp_bench mvrl_eval)
 # `-w NoTests`: an entry whose name matches no TEST_CASE (a name holding `;`
 # is split by CMake into such entries) fails instead of passing with
 # "No tests ran". scripts/check_test_count.sh checks the counts agree.

@@ -1,7 +1,7 @@
 // Hostile input through the real executables, each run as a child process
 // with a timeout: every config in experiments/configs through --check, a
 // few hundred mutated configs, bad command lines, corrupted checkpoints and
-// datasets, bad action files. Each child must exit (no crash, no hang) with
+// datasets, bad action files; and mvrl_eval on a trained run. Each child must exit (no crash, no hang) with
 // status 0, or 1/2 and one line on stderr saying what is wrong. Seeded, so
 // a failure reproduces; the mutation that failed is printed.
 #include <algorithm>
@@ -17,6 +17,9 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "algorithms/model_based/model_based_experiment.h"
 #include "algorithms/multi_view_model/pong_model.h"
@@ -589,6 +592,62 @@ TEST_CASE("hostile inputs: bad action files for mvrl_env rollout exit cleanly wi
                           60),
                 "mvrl_env", std::string(env) + " actions " + name);
     }
+  }
+  tally.require();
+}
+
+TEST_CASE("mvrl_eval: a trained run's test returns are its final evaluation's, and it records the episode", "[eval]") {
+  const std::string dir = mvrl_test::temp_dir("mvrl_eval");
+  const std::string run = dir + "/run";
+  const ChildResult trained =
+      run_child({bin("mvrl_policy_learning"), configs_dir() + "/cartpole_ppo.json", "--set", "methods=[\"ppo\"]",
+                 "--set", "seeds=[0]", "--set", "total_interactions=4096", "--set", "eval.every=2048", "--set",
+                 "eval.episodes=4", "--out", run},
+                120);
+  REQUIRE(judge(trained, "mvrl_policy_learning") == "");
+  REQUIRE(trained.status == 0);
+  const ChildResult evaluated = run_child({bin("mvrl_eval"), run, "--json", dir + "/eval.json", "--video",
+                                           dir + "/episode.avi", "--frame", dir + "/frame.png", "--view", "noisy"},
+                                          120);
+  INFO(evaluated.err);
+  REQUIRE(evaluated.status == 0);
+  const json summary = json::parse(read_file(run + "/ppo/seed_0/summary.json"));
+  const json eval = json::parse(read_file(dir + "/eval.json"));
+  CHECK(eval["views"]["noisy"]["mean_return"].get<double>() ==
+        Approx(summary["final_eval_return"]["noisy"].get<double>()).margin(1e-9));
+  CHECK(eval["views"]["noisy"]["returns"].size() == 4);
+  CHECK_FALSE(eval["views"].contains("original"));  // --view picks one
+  // The video holds a frame per step plus the first; the PNG is a picture.
+  const int64_t length = eval["recorded"]["length"].get<int64_t>();
+  CHECK(length > 0);
+  cv::VideoCapture video(dir + "/episode.avi");
+  REQUIRE(video.isOpened());
+  int64_t frames = 0;
+  for (cv::Mat f; video.read(f);) ++frames;
+  CHECK(frames == length + 1);
+  const cv::Mat png = cv::imread(dir + "/frame.png");
+  CHECK_FALSE(png.empty());
+  // Both views without --view, and the same numbers for the noisy one.
+  const ChildResult both = run_child({bin("mvrl_eval"), run, "--json", dir + "/both.json"}, 120);
+  REQUIRE(both.status == 0);
+  const json b = json::parse(read_file(dir + "/both.json"));
+  CHECK(b["views"]["original"]["mean_return"].get<double>() ==
+        Approx(summary["final_eval_return"]["original"].get<double>()).margin(1e-9));
+  CHECK(b["views"]["noisy"]["returns"] == eval["views"]["noisy"]["returns"]);
+
+  // Bad input: one line, exit 1 or 2, never a crash.
+  Tally tally;
+  for (const std::vector<std::string>& c : std::vector<std::vector<std::string>>{
+           {}, {"--bogus"}, {dir + "/nowhere"}, {run, "--view", "sideways"}, {run, "--failure", "2"},
+           {run, "--video", dir + "/episode.gif"}, {run, "--method", "dqn"}, {run, "--seed", "9"},
+           {run, "--checkpoint", dir + "/eval.json"}, {run, "--frame-step", "3"}, {run, "--episodes", "0"}}) {
+    std::vector<std::string> argv{bin("mvrl_eval")};
+    argv.insert(argv.end(), c.begin(), c.end());
+    std::string what = "mvrl_eval";
+    for (const auto& a : c) what += " " + a;
+    const ChildResult r = run_child(argv, 60);
+    if (r.status == 0) FAIL_CHECK(what + ": accepted");
+    tally.add(r, "mvrl_eval", what);
   }
   tally.require();
 }
