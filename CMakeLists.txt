@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(MVRL_BUILD_TESTS "Build the Catch2 unit tests" ON)
 option(MVRL_USE_CCACHE "Compile through ccache when it is installed" ON)
+option(MVRL_PYTHON "Build the Python module mvrl (needs pybind11-dev and Python's headers)" ON)
 option(MVRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
 
 # Everything mvrl compiles is instrumented (LibTorch itself is not); any
@@ -38,6 +39,12 @@ endif()
 # headers, so theirs stay quiet); the tree builds without any.
 add_compile_options(-Wall -Wextra)
 
+# Position-independent code in every target, so that the same static
+# libraries link into the executables and into the Python module (a shared
+# object), and the one torch PCH sees the same flag everywhere.
+# -fno-semantic-interposition keeps the inlining that -fPIE allows.
+add_compile_options(-fPIC -fno-semantic-interposition)
+
 # Every external dependency and the shared precompiled torch header. Included
 # (not add_subdirectory) so the imported targets are visible everywhere.
 include(third_party/dependencies.cmake)
@@ -47,6 +54,9 @@ add_subdirectory(envs)
 add_subdirectory(models)
 add_subdirectory(algorithms)
 add_subdirectory(experiments)
+if(MVRL_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(MVRL_BUILD_TESTS)
   enable_testing()

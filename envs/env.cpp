@@ -65,12 +65,17 @@ void Env::load_state(const nlohmann::json& s) {
   }
 }
 
+std::string Env::check_action(const Vec& action) const {
+  const std::string bad = spec().action_space.check(action, !clips_actions());
+  return bad.empty() ? bad : spec().id + ": bad action: " + bad;
+}
+
 StepResult Env::step(const Vec& action) {
   if (needs_reset_)
     throw std::logic_error(spec().id + ": step() called " +
                            (elapsed_ == 0 ? "before reset()" : "after the episode ended; call reset()"));
-  const std::string bad = spec().action_space.check(action, !clips_actions());
-  if (!bad.empty()) throw std::invalid_argument(spec().id + ": bad action: " + bad);
+  const std::string bad = check_action(action);
+  if (!bad.empty()) throw std::invalid_argument(bad);
   StepResult r = do_step(action);
   ++elapsed_;
   const int64_t limit = spec().max_episode_steps;

@@ -63,6 +63,9 @@ class Env {
   // Throws std::invalid_argument for an action outside the action space and
   // std::logic_error when called before reset() or after the episode ended.
   StepResult step(const Vec& action);
+  // "" when step() would accept `action`, else what is wrong with it (the
+  // message step() throws), so a batch can be checked before any env moves.
+  std::string check_action(const Vec& action) const;
 
   virtual std::vector<double> state() const = 0;  // the hidden state
   virtual cv::Mat render() const { return {}; }   // RGB; empty when the env cannot draw

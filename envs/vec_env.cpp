@@ -89,6 +89,12 @@ VecStep VecEnv::step(const torch::Tensor& actions_in) {
   }
   const int64_t a = actions.dim() == 1 ? 1 : actions.size(1);
   const float* ap = actions.data_ptr<float>();
+  // Every action is checked before any env steps: a bad one in env 5 must
+  // not leave envs 0-4 a step ahead of the caller.
+  for (int i = 0; i < n; ++i) {
+    const std::string bad = envs_[static_cast<size_t>(i)]->env().check_action(Vec(ap + i * a, ap + (i + 1) * a));
+    if (!bad.empty()) throw std::invalid_argument("VecEnv::step: env " + std::to_string(i) + ": " + bad);
+  }
 
   VecStep out;
   out.obs = allocate();

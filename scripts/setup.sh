@@ -15,6 +15,8 @@ MVRL_PACKAGES=(
   libeigen3-dev libbullet-dev libopencv-dev nlohmann-json3-dev catch2
   gnuplot-nox
   libgloo-dev           # c10d's ProcessGroupGloo: data-parallel training (core/distributed.cpp)
+  pybind11-dev python3-dev python3-numpy   # the Python module (python/)
+  python3-torch         # its PyTorch example and tests (the same LibTorch as libtorch-dev)
 )
 
 mvrl_install_packages() {

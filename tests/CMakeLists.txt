@@ -55,3 +55,17 @@ add_dependencies(mvrl_tests mvrl_policy_learning mvrl_model_based mvrl_pong_mode
 catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
   EXTRA_ARGS -w NoTests
   PROPERTIES TIMEOUT 300)
+
+# The Python module's tests: one ctest entry per tests/python/test_*.py, run
+# by the Python the module was built for (scripts/check_test_count.sh counts
+# these files too).
+if(TARGET mvrl_python)
+  set(MVRL_PYTHON_TESTS test_envs test_vec_env test_policy test_example_ppo)
+  foreach(_t ${MVRL_PYTHON_TESTS})
+    add_test(NAME python.${_t} COMMAND ${MVRL_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/${_t}.py
+             WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+    set_tests_properties(python.${_t} PROPERTIES TIMEOUT 300
+      ENVIRONMENT "PYTHONPATH=${MVRL_PYTHON_DIR}:${CMAKE_CURRENT_SOURCE_DIR}/python;MVRL_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};OMP_NUM_THREADS=1")
+  endforeach()
+  add_dependencies(mvrl_tests mvrl_python)
+endif()
