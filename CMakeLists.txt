@@ -1,18 +1,31 @@
 cmake_minimum_required(VERSION 3.18)
 project(mvrl VERSION 0.1.0 LANGUAGES CXX)
+include(GNUInstallDirs)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
-endif()
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
-set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-option(MVRL_BUILD_TESTS "Build the Catch2 unit tests" ON)
-option(MVRL_USE_CCACHE "Compile through ccache when it is installed" ON)
-option(MVRL_PYTHON "Build the Python module mvrl (needs pybind11-dev and Python's headers)" ON)
+# Inside another project (add_subdirectory or FetchContent) mvrl sets
+# nothing of the parent's: no build type, output directories or compiler
+# launcher, and no tests or Python module unless asked for.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(MVRL_TOP_LEVEL ON)
+else()
+  set(MVRL_TOP_LEVEL OFF)
+endif()
+if(MVRL_TOP_LEVEL)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+endif()
+# mvrl's executables (and its tests, which run them) go to <build>/bin.
+set(MVRL_BIN_DIR ${PROJECT_BINARY_DIR}/bin)
+
+option(MVRL_BUILD_TESTS "Build the Catch2 unit tests" ${MVRL_TOP_LEVEL})
+option(MVRL_USE_CCACHE "Compile through ccache when it is installed" ${MVRL_TOP_LEVEL})
+option(MVRL_PYTHON "Build the Python module mvrl (needs pybind11-dev and Python's headers)" ${MVRL_TOP_LEVEL})
 option(MVRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
 
 # Everything mvrl compiles is instrumented (LibTorch itself is not); any
@@ -28,7 +41,7 @@ endif()
 if(MVRL_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   find_program(MVRL_CCACHE ccache)
   if(MVRL_CCACHE)
-    get_filename_component(_mvrl_parent "${CMAKE_SOURCE_DIR}" DIRECTORY)
+    get_filename_component(_mvrl_parent "${PROJECT_SOURCE_DIR}" DIRECTORY)
     set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env
         "CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime"
         "CCACHE_BASEDIR=${_mvrl_parent}" ${MVRL_CCACHE})
@@ -57,6 +70,11 @@ add_subdirectory(experiments)
 if(MVRL_PYTHON)
   add_subdirectory(python)
 endif()
+
+# cmake --install: libraries, headers, executables, the Python package and
+# mvrlConfig.cmake (find_package(mvrl) gives mvrl::core, mvrl::envs,
+# mvrl::models, mvrl::algorithms).
+include(cmake/install.cmake)
 
 if(MVRL_BUILD_TESTS)
   enable_testing()

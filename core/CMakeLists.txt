@@ -15,7 +15,8 @@ add_library(mvrl_core STATIC
   worker_pool.cpp
 )
 add_library(mvrl::core ALIAS mvrl_core)
-target_include_directories(mvrl_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(mvrl_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/mvrl>)
 # c10d's ProcessGroupGloo (core/distributed.cpp) needs gloo's headers and library: Debian's libgloo-dev.
 find_path(MVRL_GLOO_INCLUDE gloo/allreduce.h)
 find_library(MVRL_GLOO_LIBRARY gloo)

@@ -2,6 +2,8 @@ function(mvrl_executable name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE mvrl::algorithms mvrl::envs mvrl::core)
   mvrl_reuse_torch_pch(${name})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MVRL_BIN_DIR})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endfunction()
 
 mvrl_executable(mvrl_plot mvrl_plot.cpp)

@@ -1,6 +1,6 @@
 # The Python module `mvrl` (docs/python.md): envs with views, the vectorised
 # env, and trained policies, for /usr/bin/python3 with Debian's numpy. Built
-# into ${CMAKE_BINARY_DIR}/python/mvrl (PYTHONPATH=build/python) and
+# into <build>/python/mvrl (PYTHONPATH=build/python) and
 # installed into Python's site-packages under the install prefix.
 set(PYBIND11_FINDPYTHON ON)
 # Debian's Python (with python3-numpy and python3-torch) unless told otherwise:
@@ -25,7 +25,7 @@ pybind11_add_module(mvrl_python MODULE NO_EXTRAS
 )
 target_link_libraries(mvrl_python PRIVATE mvrl::algorithms mvrl::envs mvrl::core)
 # No shared PCH: the module's hidden visibility makes its flags differ from it.
-set(MVRL_PYTHON_DIR ${CMAKE_BINARY_DIR}/python CACHE INTERNAL "where the built Python package lies")
+set(MVRL_PYTHON_DIR ${PROJECT_BINARY_DIR}/python CACHE INTERNAL "where the built Python package lies")
 set_target_properties(mvrl_python PROPERTIES
   OUTPUT_NAME _mvrl
   LIBRARY_OUTPUT_DIRECTORY ${MVRL_PYTHON_DIR}/mvrl
@@ -45,3 +45,11 @@ add_dependencies(mvrl_python mvrl_python_package)
 
 # ctest: each tests/python/test_*.py is one entry, run by the same Python.
 set(MVRL_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "the Python the module is built for")
+
+# Installed as a package beside the others of that Python under the prefix
+# (/usr/local/lib/python3.11/dist-packages is on Debian's path).
+set(MVRL_PYTHON_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages"
+    CACHE STRING "where cmake --install puts the Python package mvrl, relative to the prefix")
+install(TARGETS mvrl_python LIBRARY DESTINATION ${MVRL_PYTHON_INSTALL_DIR}/mvrl)
+list(TRANSFORM _mvrl_py_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/mvrl/)
+install(FILES ${_mvrl_py_sources} DESTINATION ${MVRL_PYTHON_INSTALL_DIR}/mvrl)

@@ -43,16 +43,17 @@ add_executable(mvrl_tests
   test_views.cpp
 )
 target_link_libraries(mvrl_tests PRIVATE mvrl_catch_main mvrl::algorithms mvrl::envs mvrl::core)
+set_target_properties(mvrl_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MVRL_BIN_DIR})
 mvrl_reuse_torch_pch(mvrl_tests)
 target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                              MVRL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+                                              MVRL_BIN_DIR="${MVRL_BIN_DIR}")
 # test_hostile_inputs.cpp runs the executables.
 add_dependencies(mvrl_tests mvrl_policy_learning mvrl_model_based mvrl_pong_model mvrl_pong_collect mvrl_env
                  mvrl_plot mvrl_gp_bench mvrl_eval)
 # `-w NoTests`: an entry whose name matches no TEST_CASE (a name holding `;`
 # is split by CMake into such entries) fails instead of passing with
 # "No tests ran". scripts/check_test_count.sh checks the counts agree.
-catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
   EXTRA_ARGS -w NoTests
   PROPERTIES TIMEOUT 300)
 
@@ -63,9 +64,16 @@ if(TARGET mvrl_python)
   set(MVRL_PYTHON_TESTS test_envs test_vec_env test_policy test_example_ppo)
   foreach(_t ${MVRL_PYTHON_TESTS})
     add_test(NAME python.${_t} COMMAND ${MVRL_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/${_t}.py
-             WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+             WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
     set_tests_properties(python.${_t} PROPERTIES TIMEOUT 300
-      ENVIRONMENT "PYTHONPATH=${MVRL_PYTHON_DIR}:${CMAKE_CURRENT_SOURCE_DIR}/python;MVRL_BIN_DIR=${CMAKE_RUNTIME_OUTPUT_DIRECTORY};OMP_NUM_THREADS=1")
+      ENVIRONMENT "PYTHONPATH=${MVRL_PYTHON_DIR}:${CMAKE_CURRENT_SOURCE_DIR}/python;MVRL_BIN_DIR=${MVRL_BIN_DIR};OMP_NUM_THREADS=1")
   endforeach()
   add_dependencies(mvrl_tests mvrl_python)
 endif()
+
+# The installed package used by a project of its own (examples/downstream),
+# one ctest entry (scripts/check_test_count.sh counts tests/install_*.cmake).
+add_test(NAME install.downstream_project
+         COMMAND ${CMAKE_COMMAND} -DMVRL_BUILD=${PROJECT_BINARY_DIR} -DMVRL_SOURCE=${PROJECT_SOURCE_DIR}
+                 -DWORK=${PROJECT_BINARY_DIR}/downstream_test -P ${CMAKE_CURRENT_SOURCE_DIR}/install_downstream.cmake)
+set_tests_properties(install.downstream_project PROPERTIES TIMEOUT 600)

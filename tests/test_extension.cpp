@@ -12,52 +12,13 @@
 #include "core/config.h"
 #include "envs/registry.h"
 #include "test_helpers.h"
+#include "../examples/downstream/corridor.h"  // the env and view a downstream project writes
 
 using namespace mvrl;
+using corridor::Corridor;
+using corridor::MirrorView;
 
 namespace {
-
-// A corridor of positions -3..3: step left (0) or right (1); reaching +3
-// pays 1 and ends the episode, and each step costs 0.1.
-class Corridor : public Env {
- public:
-  Corridor() {
-    spec_.id = "corridor-v0";
-    spec_.observation_space = Space::box({1}, -3.0f, 3.0f);
-    spec_.action_space = Space::discrete(2);
-    spec_.max_episode_steps = 20;
-    spec_.reward_threshold = 0.5;
-  }
-  const EnvSpec& spec() const override { return spec_; }
-  std::vector<double> state() const override { return {static_cast<double>(x_)}; }
-
- protected:
-  Vec do_reset() override {
-    x_ = 0;
-    return {0.0f};
-  }
-  StepResult do_step(const Vec& action) override {
-    x_ = std::max(-3, std::min(3, x_ + (action[0] > 0.5f ? 1 : -1)));
-    StepResult r;
-    r.obs = {static_cast<float>(x_)};
-    r.terminated = x_ == 3;
-    r.reward = r.terminated ? 1.0 : -0.1;
-    return r;
-  }
-
- private:
-  EnvSpec spec_;
-  int x_ = 0;
-};
-
-// A view that mirrors the corridor: the agent must learn that left is right.
-class MirrorView : public View {
- public:
-  std::string type() const override { return "mirror_1d"; }
-  Space bind(const Space& in, const EnvSpec&) override { return in; }
-  Vec observe(const Vec& x, Rng&) override { return {-x[0]}; }
-  std::unique_ptr<View> clone() const override { return std::make_unique<MirrorView>(*this); }
-};
 
 // A method that has nothing to learn: it steps right while what it observes
 // is >= 0, which solves the plain view and oscillates in the mirrored one.
