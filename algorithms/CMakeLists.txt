@@ -22,6 +22,7 @@ add_library(mvrl_algorithms STATIC
   mv_pt/mv_pt_ddpg_her_trainer.cpp
   mv_pt/mv_pt_trainer.cpp
   mv_pt/random_rollouts.cpp
+  policy_export.cpp
   policy_learning.cpp
   policy_learning_parallel.cpp
   policy_learning_run.cpp

@@ -77,6 +77,18 @@ std::string find_run_dir(const std::string& path, const std::string& method, std
   return mdir + "/" + s;
 }
 
+int view_index(const std::string& v, const std::vector<std::string>& names, const std::string& what) {
+  for (size_t j = 0; j < names.size(); ++j)
+    if (names[j] == v) return static_cast<int>(j);
+  try {
+    size_t used = 0;
+    const int j = std::stoi(v, &used);
+    if (used == v.size() && j >= 0 && j < static_cast<int>(names.size())) return j;
+  } catch (const std::exception&) {
+  }
+  throw std::invalid_argument(what + ": \"" + v + "\" is not one of the run's views (" + join(names) + ")");
+}
+
 TrainedRun load_trained_run(const std::string& run_dir, const std::string& checkpoint) {
   TrainedRun r;
   r.dir = run_dir;

@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "algorithms/trainer.h"
 
@@ -28,6 +29,9 @@ struct TrainedRun {
 // Throws std::invalid_argument naming what is missing or ambiguous.
 std::string find_run_dir(const std::string& path, const std::string& method = "",
                          std::optional<uint64_t> seed = std::nullopt);
+
+// A view by name or index ("noisy", "1"); `what` names the input in the error.
+int view_index(const std::string& view, const std::vector<std::string>& names, const std::string& what);
 
 // Builds the run's trainer and loads `checkpoint` (default: the latest).
 TrainedRun load_trained_run(const std::string& run_dir, const std::string& checkpoint = "");

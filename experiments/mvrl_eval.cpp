@@ -74,21 +74,6 @@ Args parse(int argc, char** argv) {
   return a;
 }
 
-// A view by name or index.
-int view_index(const std::string& v, const std::vector<std::string>& names) {
-  for (size_t j = 0; j < names.size(); ++j)
-    if (names[j] == v) return static_cast<int>(j);
-  try {
-    size_t used = 0;
-    const int j = std::stoi(v, &used);
-    if (used == v.size() && j >= 0 && j < static_cast<int>(names.size())) return j;
-  } catch (const std::exception&) {
-  }
-  std::string known;
-  for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-  throw std::invalid_argument("--view: \"" + v + "\" is not one of the run's views (" + known + ")");
-}
-
 int body(int argc, char** argv) {
   const Args a = parse(argc, argv);
   init_runtime(a.threads, "cpu");
@@ -99,7 +84,7 @@ int body(int argc, char** argv) {
   const int num_envs = eval.value("num_envs", 5);  // the defaults of policy_learning_run.cpp
   const bool deterministic = eval.value("deterministic", true);
   std::vector<int> views;
-  if (!a.view.empty()) views.push_back(view_index(a.view, names));
+  if (!a.view.empty()) views.push_back(view_index(a.view, names, "--view"));
   else
     for (int j = 0; j < static_cast<int>(names.size()); ++j) views.push_back(j);
 

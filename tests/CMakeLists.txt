@@ -17,6 +17,7 @@ add_executable(mvrl_tests
   test_elbo.cpp
   test_extension.cpp
   test_experiment.cpp
+  test_export.cpp
   test_gp.cpp
   test_gradient_step.cpp
   test_hostile_inputs.cpp
@@ -49,7 +50,7 @@ target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_
                                               MVRL_BIN_DIR="${MVRL_BIN_DIR}")
 # test_hostile_inputs.cpp runs the executables.
 add_dependencies(mvrl_tests mvrl_policy_learning mvrl_model_based mvrl_pong_model mvrl_pong_collect mvrl_env
-                 mvrl_plot mvrl_gp_bench mvrl_eval)
+                 mvrl_plot mvrl_gp_bench mvrl_eval mvrl_export)
 # `-w NoTests`: an entry whose name matches no TEST_CASE (a name holding `;`
 # is split by CMake into such entries) fails instead of passing with
 # "No tests ran". scripts/check_test_count.sh checks the counts agree.
@@ -61,7 +62,7 @@ catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
 # by the Python the module was built for (scripts/check_test_count.sh counts
 # these files too).
 if(TARGET mvrl_python)
-  set(MVRL_PYTHON_TESTS test_envs test_vec_env test_policy test_example_ppo)
+  set(MVRL_PYTHON_TESTS test_envs test_vec_env test_policy test_export test_example_ppo)
   foreach(_t ${MVRL_PYTHON_TESTS})
     add_test(NAME python.${_t} COMMAND ${MVRL_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/${_t}.py
              WORKING_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -3,6 +3,8 @@
 #include <stdexcept>
 
 #include "algorithms/gradient_step.h"
+#include "algorithms/policy_export.h"
+#include "models/mlp_vae.h"
 
 
 namespace mvrl {
@@ -83,6 +85,33 @@ torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs, bool sa
     q = model_->posterior(q, memory_h.defined() ? memory_h
                                                 : torch::zeros({obs.size(0), options_.memory_hidden}, q.mean.options()));
   return sample ? q.sample() : q.mean;
+}
+
+std::string LatentModel::to_script(PolicyScript& s, int64_t preferred) const {
+  if (filtering())
+    throw std::invalid_argument("MV-PT with the filtering posterior (its memory) cannot be exported to TorchScript yet");
+  std::vector<std::string> latents;
+  for (int64_t v = 0; v < num_views(); ++v) {
+    auto* vae = dynamic_cast<MlpVAEImpl*>(&model_->view_model(v));
+    if (!vae) throw std::invalid_argument("MV-PT on image views cannot be exported to TorchScript yet");
+    const std::string tag = "view" + std::to_string(v);
+    // scale(): (obs - mean) / (std * decoder_std), the denominator formed as there.
+    const std::string mean = s.tensor(tag + "_mean", mean_[static_cast<size_t>(v)]);
+    const std::string denom = s.tensor(tag + "_scale", std_[static_cast<size_t>(v)] * options_.decoder_std);
+    const std::string x = s.let("x", "(views[" + std::to_string(v) + "].reshape(n, -1).float() - " + mean +
+                                         ") / " + denom);
+    latents.push_back(s.linear(tag + "_posterior_mean", *vae->posterior->mean, s.mlp(tag + "_encoder", *vae->encoder, x)));
+  }
+  // inferring_view() in "all" mode, from the presence mask.
+  const std::string p = std::to_string(preferred);
+  const std::string first = s.let("first", "torch.argmax(present.long(), 1)");
+  const std::string which = s.let(
+      "which", "torch.where(present[:, " + p + "] > 0, torch.full_like(" + first + ", " + p + "), " + first + ")");
+  const std::string chosen = s.let("which", "torch.where((present > 0).any(1), " + which + ", torch.full_like(" + which +
+                                                ", " + p + "))");
+  std::string stacked;
+  for (const auto& l : latents) stacked += (stacked.empty() ? "" : ", ") + l;
+  return s.let("z", "torch.stack([" + stacked + "], 1)[torch.arange(n), " + chosen + "]");
 }
 
 torch::Tensor LatentModel::inferring_view(const VecObs& obs, int64_t preferred) const {

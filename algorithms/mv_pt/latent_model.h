@@ -69,12 +69,16 @@ class LatentModel;
 // action. infer() reads it; advance() steps it with the latent just
 // inferred and the action taken; restart() clears the rows whose episode
 // begins. Without a filtering posterior infer() is LatentModel::infer.
+class PolicyScript;
+
 class LatentTracker {
  public:
   LatentTracker(const LatentModel& model, int64_t preferred) : model_(model), preferred_(preferred) {}
   torch::Tensor infer(const VecObs& obs, bool sample);
   void advance(const torch::Tensor& actions);
   void restart(const torch::Tensor& starts);  // bool [N]
+  const LatentModel& model() const { return model_; }
+  int64_t preferred() const { return preferred_; }
   void save(CheckpointWriter& ckpt, const std::string& prefix) const;
   void load(CheckpointReader& ckpt, const std::string& prefix);
 
@@ -114,6 +118,12 @@ class LatentModel {
   torch::Tensor infer(const VecObs& obs, int64_t preferred, bool sample = false,
                       const torch::Tensor& memory_h = {}) const;
   bool filtering() const { return options_.filtering_posterior; }
+  // infer(obs, preferred) as TorchScript (mvrl_export): the posterior mean
+  // of the view each row is inferred from (chosen by the presence mask, as
+  // in "all" mode: the preferred view where present, else the first present
+  // one). Vector views without the filtering posterior only; throws
+  // std::invalid_argument otherwise.
+  std::string to_script(PolicyScript& script, int64_t preferred) const;
   // The posterior behind infer(), q(s | o) or q(s | o, h), for rows of a VecObs.
   DiagGaussian posterior(const VecObs& obs, int64_t preferred, const torch::Tensor& memory_h = {}) const;
   // The view row i of `obs` is inferred from (the rule above), int64 [N].

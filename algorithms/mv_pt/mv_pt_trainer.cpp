@@ -21,6 +21,7 @@
 #include "algorithms/mv_pt/latent_model.h"
 #include "algorithms/mv_pt/mv_pt_settings.h"
 #include "algorithms/mv_pt/random_rollouts.h"
+#include "algorithms/policy_export.h"
 #include "algorithms/ppo/ppo_agent.h"
 #include "algorithms/trainer.h"
 
@@ -74,6 +75,12 @@ class TrackedPolicy : public Policy {
   void episode_start(const torch::Tensor& starts) override {
     tracker_.restart(starts);
     inner_.episode_start(starts);
+  }
+  void to_script(PolicyScript& script) override {
+    const LatentModel& model = tracker_.model();
+    const int64_t preferred = tracker_.preferred();
+    script.representation = [&model, preferred](PolicyScript& s) { return model.to_script(s, preferred); };
+    inner_.to_script(script);
   }
 
  private:

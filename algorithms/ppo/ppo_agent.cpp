@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "algorithms/gradient_step.h"
+#include "algorithms/policy_export.h"
 #include "algorithms/rl_math.h"
 #include "core/device.h"
 
@@ -401,6 +402,45 @@ torch::Tensor PpoPolicy::act(const VecObs& obs, bool deterministic) {
   auto [dist, value] = agent_.model_->forward(x, agent_.config_.recurrent ? &state_ : nullptr);
   (void)value;
   return (deterministic ? dist.mode() : dist.sample()).to(torch::kCPU);
+}
+
+void PpoPolicy::to_script(PolicyScript& s) {
+  const ObservationAdapter& adapter = agent_.adapter_;
+  if (agent_.config_.recurrent) throw std::invalid_argument("a recurrent PPO policy cannot be exported to TorchScript yet");
+  std::string x;
+  switch (adapter.kind) {
+    case ObservationAdapter::Kind::SingleView:
+      x = s.let("x", "views[" + std::to_string(adapter.view) + "].reshape(n, -1).float()");
+      break;
+    case ObservationAdapter::Kind::Concat: {
+      std::string parts;
+      for (size_t j = 0; j < adapter.view_dims.size(); ++j)
+        parts += (j ? ", " : "") + std::string("views[") + std::to_string(j) + "].reshape(n, -1).float()";
+      if (adapter.indicator) parts += ", present.float()";
+      x = s.let("x", "torch.cat([" + parts + "], 1)");
+      break;
+    }
+    case ObservationAdapter::Kind::Custom:
+      if (!s.representation)
+        throw std::invalid_argument("a PPO policy on a learned representation cannot be exported without it");
+      x = s.representation(s);
+      break;
+  }
+  if (agent_.config_.normalize_observations) {
+    const ObsNormalizerImpl& norm = *agent_.normalizer_;
+    // As ObsNormalizerImpl::normalize, with the scale computed the same way.
+    const std::string mean = s.tensor("obs_mean", norm.mean.to(torch::kFloat32));
+    const std::string scale = s.tensor("obs_scale", torch::sqrt(norm.var + norm.options.epsilon()).to(torch::kFloat32));
+    const std::string clip = script_number(norm.options.clip());
+    x = s.let("x", "torch.clamp((" + x + " - " + mean + ") / " + scale + ", -" + clip + ", " + clip + ")");
+  }
+  ActorCriticImpl& model = *agent_.model_;
+  const std::string features = s.mlp("actor", *model.actor_trunk, x);
+  if (model.options.discrete()) {
+    s.returns("torch.argmax(" + s.linear("logits", *model.categorical->logits, features) + ", -1)");
+  } else {
+    s.returns(s.linear("mean", *model.gaussian->mean, features));  // the Gaussian's mode
+  }
 }
 
 void PpoPolicy::episode_start(const torch::Tensor& starts) {

@@ -33,6 +33,7 @@ class PpoPolicy : public Policy {
   explicit PpoPolicy(PpoAgent& agent) : agent_(agent) {}
   torch::Tensor act(const VecObs& obs, bool deterministic) override;
   void episode_start(const torch::Tensor& starts) override;
+  void to_script(PolicyScript& script) override;  // feed-forward networks on one view or all views
 
  private:
   PpoAgent& agent_;

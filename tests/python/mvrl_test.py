@@ -1,12 +1,25 @@
 """What the Python tests share: where the build is, and a runner that fails
 when no test ran (a test file that collects nothing must not pass)."""
 import os
+import subprocess
 import sys
 import unittest
 
 BIN_DIR = os.environ.get("MVRL_BIN_DIR", os.path.join(os.path.dirname(__file__), "..", "..", "build", "bin"))
 
 TWO_VIEWS = [{"name": "original", "type": "identity"}, {"name": "noisy", "type": "paper_noisy"}]
+
+
+CARTPOLE_PPO = os.path.join(os.path.dirname(__file__), "..", "..", "experiments", "configs", "cartpole_ppo.json")
+
+
+def train_cartpole(root, methods=("ppo", "mv-mf"), interactions=4096, episodes=4):
+    """A short mvrl_policy_learning run of cartpole_ppo.json's methods, seed 0, into `root`."""
+    methods_json = "[" + ",".join(f'"{m}"' for m in methods) + "]"
+    subprocess.run([os.path.join(BIN_DIR, "mvrl_policy_learning"), CARTPOLE_PPO, "--set", f"methods={methods_json}",
+                    "--set", "seeds=[0]", "--set", f"total_interactions={interactions}",
+                    "--set", f"eval.every={interactions // 2}", "--set", f"eval.episodes={episodes}",
+                    "--out", root], check=True, capture_output=True)
 
 
 def main():

@@ -2,16 +2,14 @@
 the experiment (its test episodes give the run's own final test returns)."""
 import json
 import os
-import subprocess
 import tempfile
 import unittest
 
 import numpy as np
 
 import mvrl
-from mvrl_test import BIN_DIR, main
+from mvrl_test import BIN_DIR, main, train_cartpole
 
-CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "experiments", "configs", "cartpole_ppo.json")
 EVAL_ENVS = 7777  # RngStream::kEvalEnvs (core/rng.h): view v's test envs are seeded derive_seed(seed, 7777 + v)
 
 
@@ -43,9 +41,7 @@ class LoadPolicy(unittest.TestCase):
     def setUpClass(cls):
         cls.tmp = tempfile.TemporaryDirectory()
         cls.root = os.path.join(cls.tmp.name, "run")
-        subprocess.run([os.path.join(BIN_DIR, "mvrl_policy_learning"), CONFIG, "--set", 'methods=["ppo","mv-mf"]',
-                        "--set", "seeds=[0]", "--set", "total_interactions=4096", "--set", "eval.every=2048",
-                        "--set", "eval.episodes=4", "--out", cls.root], check=True, capture_output=True)
+        train_cartpole(cls.root)
 
     @classmethod
     def tearDownClass(cls):

@@ -1,0 +1,98 @@
+#include "algorithms/policy_export.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+namespace mvrl {
+
+std::string script_number(double x) {
+  if (!std::isfinite(x)) throw std::invalid_argument("script_number: not finite");
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", x);
+  std::string s = buf;
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s;
+}
+
+PolicyScript::PolicyScript(std::vector<Space> view_spaces, Space action_space)
+    : view_spaces_(std::move(view_spaces)), action_space_(std::move(action_space)) {}
+
+std::string PolicyScript::tensor(const std::string& name, const torch::Tensor& t) {
+  for (const auto& b : buffers_)
+    if (b.first == name) throw std::logic_error("PolicyScript: two buffers named " + name);
+  buffers_.emplace_back(name, t.detach().to(torch::kCPU).clone().contiguous());
+  return "self." + name;
+}
+
+std::string PolicyScript::let(const std::string& stem, const std::string& expression) {
+  const std::string name = stem + std::to_string(locals_++);
+  lines_.push_back(name + " = " + expression);
+  return name;
+}
+
+std::string PolicyScript::linear(const std::string& name, torch::nn::LinearImpl& layer, const std::string& x) {
+  const std::string w = tensor(name + "_w", layer.weight);
+  if (!layer.bias.defined()) return let("h", "torch.linear(" + x + ", " + w + ")");
+  return let("h", "torch.linear(" + x + ", " + w + ", " + tensor(name + "_b", layer.bias) + ")");
+}
+
+std::string PolicyScript::mlp(const std::string& name, MlpImpl& mlp, const std::string& x_in) {
+  std::string x = x_in;
+  const size_t n = mlp.layers->size();
+  for (size_t i = 0; i < n; ++i) {
+    x = linear(name + "_" + std::to_string(i), *mlp.layers->ptr<torch::nn::LinearImpl>(i), x);
+    const bool is_output = mlp.options.out() > 0 && i + 1 == n;
+    if (is_output && !mlp.options.activate_output()) continue;
+    switch (mlp.options.activation()) {
+      case Activation::kTanh: x = let("h", "torch.tanh(" + x + ")"); break;
+      case Activation::kRelu: x = let("h", "torch.relu(" + x + ")"); break;
+      case Activation::kElu: x = let("h", "torch.elu(" + x + ")"); break;
+      case Activation::kIdentity: break;
+    }
+  }
+  return x;
+}
+
+void PolicyScript::returns(const std::string& expression) { result_ = expression; }
+
+std::string PolicyScript::source() const {
+  std::ostringstream s;
+  s << "def forward(self, views: List[Tensor], present: Tensor) -> Tensor:\n";
+  s << "    n = present.size(0)\n";
+  for (const auto& l : lines_) s << "    " << l << "\n";
+  s << "    return " << result_ << "\n";
+  return s.str();
+}
+
+torch::jit::Module PolicyScript::module(const std::vector<std::string>& view_names) const {
+  if (result_.empty()) throw std::logic_error("PolicyScript: the policy wrote no result");
+  torch::jit::Module m("mvrl_policy");
+  for (const auto& [name, t] : buffers_) m.register_buffer(name, t);
+  c10::List<std::string> names;
+  for (const auto& v : view_names) names.push_back(v);
+  m.register_attribute("view_names", c10::ListType::create(c10::StringType::get()), names);
+  m.register_attribute("discrete_actions", c10::BoolType::get(), action_space_.is_discrete());
+  try {
+    m.define(source());
+  } catch (const std::exception& e) {
+    throw std::logic_error(std::string("PolicyScript: the script does not compile: ") + e.what() + "\n" + source());
+  }
+  m.eval();
+  return m;
+}
+
+void export_policy(Policy& policy, const std::vector<Space>& view_spaces, const Space& action_space,
+                   const std::vector<std::string>& view_names, const std::string& file) {
+  PolicyScript script(view_spaces, action_space);
+  policy.to_script(script);
+  torch::jit::Module m = script.module(view_names);
+  try {
+    m.save(file);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("cannot write " + file + ": " + e.what());
+  }
+}
+
+}  // namespace mvrl

@@ -1,0 +1,67 @@
+// A trained policy as a TorchScript module (mvrl_export), for
+// torch.jit.load in Python and torch::jit::load in C++, without mvrl:
+//
+//   action = module.forward(views, present)
+//     views:   List[Tensor], every view of the run in order, views[j] float [B, *shape_j]
+//              (zeros for a view the policy does not observe)
+//     present: Tensor [B, V], 1 where a view is observed (MV-MF's indicator reads it)
+//     action:  int64 [B] (Discrete) or float [B, A] (Box): act(obs, deterministic = true)
+//
+// A Policy writes its computation with PolicyScript's helpers
+// (Policy::to_script); the module holds the weights as buffers.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <torch/script.h>
+
+#include "algorithms/policy.h"
+#include "models/mlp.h"
+
+namespace mvrl {
+
+class PolicyScript {
+ public:
+  PolicyScript(std::vector<Space> view_spaces, Space action_space);
+
+  const std::vector<Space>& view_spaces() const { return view_spaces_; }
+  const Space& action_space() const { return action_space_; }
+  // A copy of `t` as a buffer of the module: returns "self.<name>".
+  std::string tensor(const std::string& name, const torch::Tensor& t);
+  // A statement `<local> = <expression>` of forward; returns the local's name.
+  std::string let(const std::string& stem, const std::string& expression);
+  // The layers of `mlp` applied to `x` (its weights become buffers <name>_<i>_w/_b).
+  std::string mlp(const std::string& name, MlpImpl& mlp, const std::string& x);
+  std::string linear(const std::string& name, torch::nn::LinearImpl& layer, const std::string& x);
+  // forward returns `expression`.
+  void returns(const std::string& expression);
+
+  // For a policy on a learned representation (MV-PT's PPO reads the
+  // latent): the method that owns it writes the representation here first,
+  // and the policy reads it as its input.
+  std::function<std::string(PolicyScript&)> representation;
+
+  // The module, its forward defined; metadata attributes: view_names, action_kind.
+  torch::jit::Module module(const std::vector<std::string>& view_names) const;
+  // forward's source, for the error message of a script that does not compile.
+  std::string source() const;
+
+ private:
+  std::vector<Space> view_spaces_;
+  Space action_space_;
+  std::vector<std::pair<std::string, torch::Tensor>> buffers_;
+  std::vector<std::string> lines_;
+  std::string result_;
+  int locals_ = 0;
+};
+
+// A TorchScript float literal.
+std::string script_number(double x);
+
+// Runs `policy`'s to_script and saves the module to `file`.
+void export_policy(Policy& policy, const std::vector<Space>& view_spaces, const Space& action_space,
+                   const std::vector<std::string>& view_names, const std::string& file);
+
+}  // namespace mvrl

@@ -1,0 +1,83 @@
+// mvrl_export's TorchScript: loaded with torch::jit::load, it acts as the
+// run's policy does (deterministic), bit for bit, for PPO per view, MV-MF
+// and MV-PT on a discrete env and PPO on a continuous one.
+#include <catch2/catch.hpp>
+
+#include <torch/script.h>
+
+#include "algorithms/policy_export.h"
+#include "algorithms/policy_learning.h"
+#include "algorithms/trained_run.h"
+#include "core/cli.h"
+#include "core/config.h"
+#include "envs/registry.h"
+#include "test_helpers.h"
+
+using namespace mvrl;
+
+namespace {
+
+std::string train(const std::string& config, const std::string& methods, int64_t interactions, const std::string& dir) {
+  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/" + config);
+  c["methods"] = json::parse(methods);
+  c["seeds"] = {0};
+  c["total_interactions"] = interactions;
+  c["eval"] = {{"every", interactions}, {"episodes", 2}, {"num_envs", 2}};
+  c["plot"] = false;
+  c["threads"] = 1;
+  std::ofstream(dir + "/config.json") << c.dump(2);
+  ExperimentArgs args;
+  args.config_file = dir + "/config.json";
+  args.out = dir + "/run";
+  REQUIRE(run_policy_learning(args) == 0);
+  return args.out;
+}
+
+// Steps the run's test env with the policy and checks the script's action at every step.
+void check_round_trip(const std::string& root, const std::string& method, int view, const std::string& file) {
+  TrainedRun run = load_trained_run(find_run_dir(root, method));
+  auto probe = make_multi_view_env(run.env);
+  Policy& policy = run.trainer->policy_for_view(view);
+  export_policy(policy, probe->view_spaces(), probe->action_space(), run.env.view_names, file);
+  torch::jit::Module script = torch::jit::load(file);
+  CHECK(script.attr("discrete_actions").toBool() == probe->action_space().is_discrete());
+  VecEnv vec([&] { return make_multi_view_env(run.env, run.trainer->eval_schedule(view)); }, 3);
+  VecObs obs = vec.reset(11);
+  torch::NoGradGuard no_grad;
+  for (int t = 0; t < 60; ++t) {
+    const torch::Tensor want = policy.act(obs, true);
+    c10::List<torch::Tensor> views;
+    for (const auto& v : obs.views) views.push_back(v);
+    const torch::Tensor got = script.forward({views, obs.present}).toTensor();
+    INFO(method << " view " << view << " step " << t);
+    REQUIRE(got.sizes() == want.sizes());
+    REQUIRE(got.scalar_type() == want.scalar_type());
+    REQUIRE(torch::equal(got, want));
+    obs = vec.step(want).obs;
+  }
+}
+
+}  // namespace
+
+TEST_CASE("export: the TorchScript policy acts as the trained one, bit for bit", "[export]") {
+  const std::string dir = mvrl_test::temp_dir("export");
+  const std::string cartpole = train("cartpole_ppo.json", R"(["ppo", "mv-mf"])", 4096, dir);
+  for (int view : {0, 1}) {
+    check_round_trip(cartpole, "ppo", view, dir + "/ppo.pt");
+    check_round_trip(cartpole, "mv-mf", view, dir + "/mvmf.pt");
+  }
+  // MV-PT: the view's encoder (the posterior mean) in front of PPO on the
+  // latent, in the policy view and in the view PPO never trained in.
+  const std::string mvpt_dir = mvrl_test::temp_dir("export_mvpt");
+  const std::string mvpt = train("cartpole_mvpt.json", R"(["mv-pt"])", 2048, mvpt_dir);
+  for (int view : {0, 1}) check_round_trip(mvpt, "mv-pt", view, mvpt_dir + "/mvpt.pt");
+  const std::string hopper_dir = mvrl_test::temp_dir("export_hopper");
+  const std::string hopper = train("hopper_ppo.json", R"(["ppo"])", 2048, hopper_dir);
+  check_round_trip(hopper, "ppo", 1, hopper_dir + "/ppo.pt");
+}
+
+TEST_CASE("export: a policy that cannot be written says so", "[export]") {
+  RandomPolicy random(Space::discrete(2));
+  PolicyScript script({Space::box({4}, -1.0f, 1.0f)}, Space::discrete(2));
+  REQUIRE_THROWS_WITH(random.to_script(script), Catch::Contains("cannot be exported to TorchScript yet"));
+}
