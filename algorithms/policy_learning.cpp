@@ -3,11 +3,15 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iomanip>
+#include <map>
+#include <sstream>
 
 #include "algorithms/policy_learning_detail.h"
 #include "algorithms/trainer.h"
 #include "core/distributed.h"
 #include "core/plot.h"
+#include "core/progress.h"
 #include "core/run_dir.h"
 #include "core/runtime.h"
 #include "core/signals.h"
@@ -16,6 +20,51 @@ namespace mvrl {
 
 namespace fs = std::filesystem;
 using namespace policy_learning;
+
+namespace {
+
+// What the end of a run shows a person: per method and view the final test
+// return over seeds, how many seeds reached the threshold and after how many
+// interactions, and the wall time; summary.json keeps everything else.
+std::string results_table(const Experiment& x, const std::map<std::string, std::vector<json>>& runs) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out << "| method | view | final test return (mean +- std over seeds) | seeds at the threshold | interactions to it "
+         "(mean) | wall time per seed |\n| --- | --- | --- | --- | --- | --- |\n";
+  for (const auto& m : x.methods) {
+    const auto it = runs.find(m);
+    if (it == runs.end() || it->second.empty()) {
+      out << "| " << m << " | - | every seed failed | | | |\n";
+      continue;
+    }
+    const auto& rs = it->second;
+    double wall = 0;
+    for (const auto& r : rs) wall += r.value("wall_time_s", 0.0) / static_cast<double>(rs.size());
+    for (const auto& view : x.env.view_names) {
+      double mean = 0, sq = 0, reached_at = 0;
+      int reached = 0;
+      for (const auto& r : rs) {
+        const double v = r["final_eval_return"].value(view, 0.0);
+        mean += v / static_cast<double>(rs.size());
+        sq += v * v / static_cast<double>(rs.size());
+        const json& t = r.value("threshold_per_view", json::object());
+        if (t.contains(view) && t[view].contains("interactions")) {
+          ++reached;
+          reached_at += t[view]["interactions"].get<double>();
+        }
+      }
+      const double sd = std::sqrt(std::max(0.0, sq - mean * mean));
+      out << "| " << m << " | " << view << " | " << std::setprecision(1) << mean << " +- " << sd << " | " << reached
+          << "/" << rs.size() << " | ";
+      if (reached > 0) out << std::setprecision(0) << reached_at / reached;
+      else out << "-";
+      out << " | " << Progress::format_duration(wall) << " |\n";
+    }
+  }
+  return out.str();
+}
+
+}  // namespace
 
 int run_policy_learning(const ExperimentArgs& args) {
   json config = load_experiment_config(args);
@@ -60,6 +109,7 @@ int run_policy_learning(const ExperimentArgs& args) {
   }
 
   json summary = {{"name", x.name}, {"methods", json::object()}};
+  std::map<std::string, std::vector<json>> finished;  // method -> its runs' summaries, for the closing table
   std::vector<std::string> run_dirs;
   int failed_runs = 0;
   auto ok = [](const json& run_summary) { return run_summary.value("status", "done") != "failed"; };
@@ -87,6 +137,7 @@ int run_policy_learning(const ExperimentArgs& args) {
         continue;
       }
       run_dirs.push_back(dir);
+      finished[m].push_back(run_summary);
       finals.push_back(run_summary["final_eval_return"]);
       if (run_summary.contains("final_eval_success") && run_summary["final_eval_success"].contains("mean"))
         successes.push_back(run_summary["final_eval_success"]);
@@ -176,7 +227,10 @@ int run_policy_learning(const ExperimentArgs& args) {
     }
   }
   write_json_atomic(top.summary_file(), summary);
-  std::printf("%s\n", summary.dump(2).c_str());
+  std::printf("%s", results_table(x, finished).c_str());
+  std::printf("summary: %s\n", top.summary_file().c_str());
+  if (summary.contains("plots"))
+    for (const auto& png : summary["plots"]) std::printf("plot: %s\n", png.get<std::string>().c_str());
   if (failed_runs > 0) {
     std::fprintf(stderr, "%d run(s) stopped on a non-finite loss (see failed_seeds in %s)\n", failed_runs,
                  top.summary_file().c_str());

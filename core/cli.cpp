@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <stdexcept>
 
@@ -99,8 +100,47 @@ ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& u
   return a;
 }
 
+namespace {
+
+// `over` on top of `base`: objects merged key by key, anything else replaced.
+void merge_into(json& base, const json& over) {
+  if (!base.is_object() || !over.is_object()) {
+    base = over;
+    return;
+  }
+  for (auto it = over.begin(); it != over.end(); ++it) {
+    if (base.contains(it.key())) merge_into(base[it.key()], it.value());
+    else base[it.key()] = it.value();
+  }
+}
+
+json load_extending(const std::string& file, std::vector<std::string>& chain) {
+  const std::string canonical = std::filesystem::weakly_canonical(file).string();
+  for (const auto& f : chain)
+    if (f == canonical) throw ConfigError(file + ": \"extends\" goes round in a circle back to this file");
+  chain.push_back(canonical);
+  json config = load_json_file(file);
+  if (!config.is_object() || !config.contains("extends")) return config;
+  if (!config["extends"].is_string() || config["extends"].get<std::string>().empty())
+    throw ConfigError(file + ": extends: expected the path of a config file (relative to this one)");
+  const std::filesystem::path base_path =
+      std::filesystem::path(file).parent_path() / config["extends"].get<std::string>();
+  json merged = load_extending(base_path.string(), chain);
+  if (!merged.is_object()) throw ConfigError(base_path.string() + ": expected a JSON object at the top level");
+  config.erase("extends");
+  merge_into(merged, config);
+  return merged;
+}
+
+}  // namespace
+
+json load_config_file(const std::string& file) {
+  std::vector<std::string> chain;
+  return load_extending(file, chain);
+}
+
 json load_experiment_config(const ExperimentArgs& args) {
-  json config = args.resume.empty() ? load_json_file(args.config_file)
+  json config = args.resume.empty() ? load_config_file(args.config_file)
                                     : load_json_file(args.resume + "/config.json");
   if (!config.is_object()) throw ConfigError("config: expected a JSON object at the top level");
   for (const auto& o : args.overrides) apply_override(config, o);

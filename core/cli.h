@@ -26,7 +26,13 @@ struct ExperimentArgs {
 // `parallel_runs`: the executable takes --jobs (and the internal --worker).
 ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& usage, bool parallel_runs = false);
 
-// The config file with every --set applied (for --resume: the run's saved
+// A config file with its "extends" resolved: {"extends": "base.json", ...}
+// is base.json (a path relative to the file, itself possibly extending
+// another) with this file's keys on top, objects merged key by key and
+// anything else replaced; the result has no "extends".
+json load_config_file(const std::string& file);
+
+// The config file (extends resolved) with every --set applied (for --resume: the run's saved
 // config.json, then the overrides).
 json load_experiment_config(const ExperimentArgs& args);
 

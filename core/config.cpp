@@ -444,22 +444,48 @@ void apply_override(json& config, const std::string& assignment) {
     if (what.find("invalid JSON") == std::string::npos) throw;
     value = text;
   }
+  // The path: keys separated by dots, each followed by any number of array
+  // indices ("env.views[1].noise_std"); an index must name an existing element.
   json* node = &config;
   std::string walked;
   size_t start = 0;
+  auto fail = [&](const std::string& why) { throw ConfigError("--set " + assignment + ": " + why); };
   while (true) {
     const auto dot = path.find('.', start);
     const std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (part.empty()) throw ConfigError("--set " + assignment + ": empty key in path");
+    const bool last_part = dot == std::string::npos;
+    const auto bracket = part.find('[');
+    const std::string key = part.substr(0, bracket);
+    if (key.empty()) fail("empty key in path");
+    std::vector<size_t> indices;
+    for (size_t b = bracket; b != std::string::npos;) {
+      const auto close = part.find(']', b);
+      const std::string digits = close == std::string::npos ? "" : part.substr(b + 1, close - b - 1);
+      if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos)
+        fail("\"" + part + "\": expected KEY[INDEX] with INDEX a non-negative integer");
+      indices.push_back(static_cast<size_t>(std::stoul(digits)));
+      b = close + 1 < part.size() ? close + 1 : std::string::npos;
+      if (b != std::string::npos && part[b] != '[') fail("\"" + part + "\": unexpected text after ]");
+    }
     if (!node->is_object())
-      throw ConfigError("--set " + assignment + ": " + (walked.empty() ? std::string("the config") : walked) +
-                        " is not an object, so it has no key \"" + part + "\"");
-    walked += (walked.empty() ? "" : ".") + part;
-    if (dot == std::string::npos) {
-      (*node)[part] = value;
+      fail((walked.empty() ? std::string("the config") : walked) + " is not an object, so it has no key \"" + key + "\"");
+    walked += (walked.empty() ? "" : ".") + key;
+    if (last_part && indices.empty()) {
+      (*node)[key] = value;
       return;
     }
-    node = &(*node)[part];
+    node = &(*node)[key];
+    for (size_t k = 0; k < indices.size(); ++k) {
+      if (!node->is_array()) fail(walked + " is not an array, so it has no element " + std::to_string(indices[k]));
+      if (indices[k] >= node->size())
+        fail(walked + " has " + std::to_string(node->size()) + " elements, so no element " + std::to_string(indices[k]));
+      walked += "[" + std::to_string(indices[k]) + "]";
+      node = &(*node)[indices[k]];
+    }
+    if (last_part) {
+      *node = value;
+      return;
+    }
     if (node->is_null()) *node = json::object();
     start = dot + 1;
   }

@@ -2,14 +2,16 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 
 namespace mvrl {
 
-Progress::Progress(std::string label, int64_t total, std::string unit)
+Progress::Progress(std::string label, int64_t total, std::string unit, int64_t start)
     : label_(std::move(label)),
       unit_(std::move(unit)),
       total_(total),
+      start_done_(start),
       tty_(::isatty(STDERR_FILENO) != 0),
       start_(std::chrono::steady_clock::now()),
       last_(start_ - std::chrono::hours(1)) {}
@@ -47,7 +49,7 @@ void Progress::finish(const std::string& extra, bool complete) {
 void Progress::print(int64_t done, const std::string& extra, bool final) {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double rate = elapsed > 0 ? done / elapsed : 0.0;
+  const double rate = elapsed > 0 ? std::max<int64_t>(0, done - start_done_) / elapsed : 0.0;
   const double pct = total_ > 0 ? 100.0 * done / total_ : 0.0;
   const double eta = rate > 0 ? (total_ - done) / rate : -1.0;
   // Slow units (Pong model iterations take seconds each) read better as

@@ -11,7 +11,9 @@ namespace mvrl {
 
 class Progress {
  public:
-  Progress(std::string label, int64_t total, std::string unit = "steps");
+  // `start`: work done before this process (a resumed run), which the rate
+  // and the ETA leave out.
+  Progress(std::string label, int64_t total, std::string unit = "steps", int64_t start = 0);
   ~Progress();
 
   // `done` is absolute; `extra` is appended to the line ("return 23.1").
@@ -25,7 +27,7 @@ class Progress {
   void print(int64_t done, const std::string& extra, bool final);
 
   std::string label_, unit_;
-  int64_t total_;
+  int64_t total_, start_done_;
   bool tty_;
   bool finished_ = false;
   std::chrono::steady_clock::time_point start_, last_;

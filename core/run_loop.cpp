@@ -82,7 +82,7 @@ RunLoopResult RunLoop::run() {
   const std::string about = job_->description();
   if (!about.empty()) std::fprintf(stderr, "%s: %s\n", options_.label.c_str(), about.c_str());
 
-  Progress progress(options_.label, options_.total, options_.unit);
+  Progress progress(options_.label, options_.total, options_.unit, job_->progress());
   CheckpointSchedule schedule(options_.checkpoint_every, options_.checkpoint_minutes, job_->progress());
   bool stopped = false;
   // Evaluate when due, else train one iteration; checkpoint when due, after

@@ -1,3 +1,7 @@
+#include <filesystem>
+#include <fstream>
+
+#include "core/cli.h"
 #include "core/config.h"
 #include "test_helpers.h"
 
@@ -105,6 +109,47 @@ TEST_CASE("config: --set overrides apply with the same checks", "[config]") {
   expect_error(k, "ppo.typo: unknown key");
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(k, "novalue"), "expected KEY.PATH=VALUE");
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(k, "ppo.clip.x=1"), "ppo.clip is not an object, so it has no key \"x\"");
+}
+
+TEST_CASE("config: --set reaches into arrays by index", "[config]") {
+  json j = {{"env", {{"views", json::array({{{"name", "a"}}, {{"name", "b"}, {"noise_std", 0.1}}})}}},
+            {"grid", json::array({json::array({1, 2}), json::array({3, 4})})}};
+  mvrl::apply_override(j, "env.views[1].noise_std=0.2");
+  mvrl::apply_override(j, "env.views[0].type=pad");
+  mvrl::apply_override(j, "grid[1][0]=30");
+  REQUIRE(j["env"]["views"][1]["noise_std"].get<double>() == Approx(0.2));
+  REQUIRE(j["env"]["views"][0]["type"] == "pad");
+  REQUIRE(j["grid"] == json::array({json::array({1, 2}), json::array({30, 4})}));
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(j, "env.views[2].name=c"),
+                                 "env.views has 2 elements, so no element 2");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(j, "env[0]=1"), "env is not an array");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(j, "env.views[x]=1"), "INDEX a non-negative integer");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(j, "env.views[-1]=1"), "INDEX a non-negative integer");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(j, "env.views[0]x=1"), "unexpected text after ]");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::apply_override(j, "[0]=1"), "empty key");
+}
+
+TEST_CASE("config: extends composes a config from a base file", "[config]") {
+  const std::string dir = mvrl_test::temp_dir("config_extends");
+  std::filesystem::create_directories(dir + "/base");
+  std::ofstream(dir + "/base/root.json") << R"({"name": "root", "ppo": {"lr": 0.001, "clip": 0.2}, "seeds": [0, 1]})";
+  std::ofstream(dir + "/base/middle.json") << R"({"extends": "root.json", "ppo": {"clip": 0.1}})";
+  std::ofstream(dir + "/child.json") << R"({"extends": "base/middle.json", "name": "child", "seeds": [5]})";
+  const json c = mvrl::load_config_file(dir + "/child.json");
+  // Objects merge key by key; anything else (a number, an array) is replaced.
+  REQUIRE(c == json::parse(R"({"name": "child", "ppo": {"lr": 0.001, "clip": 0.1}, "seeds": [5]})"));
+  mvrl::ExperimentArgs args;
+  args.config_file = dir + "/child.json";
+  args.overrides = {"ppo.lr=0.01"};
+  REQUIRE(mvrl::load_experiment_config(args)["ppo"]["lr"].get<double>() == Approx(0.01));
+
+  std::ofstream(dir + "/loop_a.json") << R"({"extends": "loop_b.json"})";
+  std::ofstream(dir + "/loop_b.json") << R"({"extends": "loop_a.json"})";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/loop_a.json"), "goes round in a circle");
+  std::ofstream(dir + "/missing.json") << R"({"extends": "nowhere.json"})";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/missing.json"), "nowhere.json");
+  std::ofstream(dir + "/number.json") << R"({"extends": 3})";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/number.json"), "extends: expected the path");
 }
 
 TEST_CASE("config: a broken JSON file names the file", "[config]") {
