@@ -93,12 +93,17 @@ int body(int argc, char** argv) {
   std::printf("| view | episodes | mean return | std | min | max | mean length |\n| --- | --- | --- | --- | --- | --- | --- |\n");
   json out = {{"run_dir", run.dir}, {"method", run.method}, {"seed", run.seed}, {"checkpoint", run.checkpoint},
               {"interactions", run.trainer->interactions()}, {"failure", a.failure}, {"views", json::object()}};
-  for (int v : views) {
+  // The run's test schedule of view v, with its sensor failing as --failure asks.
+  auto test_schedule = [&](int v) {
     ViewSchedule schedule = run.trainer->eval_schedule(v);
     if (a.failure > 0) {
       schedule.dropout = a.failure;
       schedule.dropout_views = {v};
     }
+    return schedule;
+  };
+  for (int v : views) {
+    const ViewSchedule schedule = test_schedule(v);
     // The run's own test seeds (algorithms/policy_learning_run.cpp).
     const uint64_t seed = derive_seed(run.seed, RngStream::kEvalEnvs, static_cast<uint64_t>(v));
     const EvalResult r = evaluate(run.trainer->policy_for_view(v), run.env, schedule, episodes, seed, num_envs,
@@ -114,11 +119,7 @@ int body(int argc, char** argv) {
   }
   if (!a.video.empty() || !a.frame.empty()) {
     const int v = views.front();
-    ViewSchedule schedule = run.trainer->eval_schedule(v);
-    if (a.failure > 0) {
-      schedule.dropout = a.failure;
-      schedule.dropout_views = {v};
-    }
+    const ViewSchedule schedule = test_schedule(v);
     EpisodeVideoOptions o;
     o.video_file = a.video;
     o.png_file = a.frame;

@@ -3,6 +3,7 @@ when no test ran (a test file that collects nothing must not pass)."""
 import os
 import subprocess
 import sys
+import tempfile
 import unittest
 
 BIN_DIR = os.environ.get("MVRL_BIN_DIR", os.path.join(os.path.dirname(__file__), "..", "..", "build", "bin"))
@@ -20,6 +21,20 @@ def train_cartpole(root, methods=("ppo", "mv-mf"), interactions=4096, episodes=4
                     "--set", "seeds=[0]", "--set", f"total_interactions={interactions}",
                     "--set", f"eval.every={interactions // 2}", "--set", f"eval.episodes={episodes}",
                     "--out", root], check=True, capture_output=True)
+
+
+class TrainedCartpoleTest(unittest.TestCase):
+    """Tests on one short cartpole run (PPO and MV-MF, seed 0) in cls.root, made once per class."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.root = os.path.join(cls.tmp.name, "run")
+        train_cartpole(cls.root)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
 
 
 def main():

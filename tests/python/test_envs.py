@@ -73,7 +73,9 @@ class Spaces(unittest.TestCase):
         obs, info = env.reset(seed=0)
         self.assertEqual(set(obs), {"original", "noisy"})
         self.assertEqual(obs["noisy"].dtype, np.float32)
-        self.assertTrue(env.observation_space.contains(obs) or True)  # noise may leave a bound; shape is what counts
+        # The noisy view's noise may leave its bounds; the original view stays inside them.
+        self.assertTrue(env.observation_space["original"].contains(obs["original"]))
+        self.assertEqual(obs["noisy"].shape, env.observation_space["noisy"].shape)
         self.assertEqual(info["present"].tolist(), [1, 1])
         self.assertEqual(info["active"], -1)
         self.assertEqual(env.spec["max_episode_steps"], 200)

@@ -2,28 +2,16 @@
 that acts as mvrl.load_policy's policy does, for whole batches."""
 import os
 import subprocess
-import tempfile
-import unittest
 
 import numpy as np
 import torch
 
 import mvrl
-from mvrl_test import BIN_DIR, main, train_cartpole
+from mvrl_test import BIN_DIR, TrainedCartpoleTest, main
 
 
 
-class ExportInPython(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.root = os.path.join(cls.tmp.name, "run")
-        train_cartpole(cls.root)
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
-
+class ExportInPython(TrainedCartpoleTest):
     def export(self, method, view):
         out = os.path.join(self.tmp.name, f"{method}_{view}.pt")
         run = subprocess.run([os.path.join(BIN_DIR, "mvrl_export"), self.root, "--method", method, "--view", view,

@@ -2,13 +2,11 @@
 the experiment (its test episodes give the run's own final test returns)."""
 import json
 import os
-import tempfile
-import unittest
 
 import numpy as np
 
 import mvrl
-from mvrl_test import BIN_DIR, main, train_cartpole
+from mvrl_test import TrainedCartpoleTest, main
 
 EVAL_ENVS = 7777  # RngStream::kEvalEnvs (core/rng.h): view v's test envs are seeded derive_seed(seed, 7777 + v)
 
@@ -36,17 +34,7 @@ def python_evaluation(policy, episodes, num_envs):
     return float(np.mean([done[k] for k in range(episodes)]))
 
 
-class LoadPolicy(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.root = os.path.join(cls.tmp.name, "run")
-        train_cartpole(cls.root)
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
-
+class LoadPolicy(TrainedCartpoleTest):
     def summary(self, method):
         with open(os.path.join(self.root, method, "seed_0", "summary.json")) as f:
             return json.load(f)
