@@ -25,8 +25,17 @@ Cartpole::Cartpole(const CartpoleOptions& options) {
 }
 
 Vec Cartpole::observe() const {
-  return {static_cast<float>(x_), static_cast<float>(x_dot_), static_cast<float>(theta_),
-          static_cast<float>(theta_dot_)};
+  Vec o;
+  observe_into(o);
+  return o;
+}
+
+void Cartpole::observe_into(Vec& o) const {
+  o.resize(4);
+  o[0] = static_cast<float>(x_);
+  o[1] = static_cast<float>(x_dot_);
+  o[2] = static_cast<float>(theta_);
+  o[3] = static_cast<float>(theta_dot_);
 }
 
 void Cartpole::set_state(const std::vector<double>& s) {
@@ -47,6 +56,12 @@ Vec Cartpole::do_reset() {
 }
 
 StepResult Cartpole::do_step(const Vec& action) {
+  StepResult r;
+  do_step_into(action, r);
+  return r;
+}
+
+void Cartpole::do_step_into(const Vec& action, StepResult& r) {
   const double force = action[0] == 1.0f ? kForceMag : -kForceMag;
   const double cos_t = std::cos(theta_), sin_t = std::sin(theta_);
   const double temp = (force + kPoleMassLength * theta_dot_ * theta_dot_ * sin_t) / kTotalMass;
@@ -59,12 +74,11 @@ StepResult Cartpole::do_step(const Vec& action) {
   theta_ = theta_ + kTau * theta_dot_;
   theta_dot_ = theta_dot_ + kTau * theta_acc;
 
-  StepResult r;
-  r.obs = observe();
+  observe_into(r.obs);
   r.terminated = x_ < -kXThreshold || x_ > kXThreshold || theta_ < -kThetaThreshold ||
                  theta_ > kThetaThreshold;
   r.reward = 1.0;  // also on the terminating step, as Gym
-  return r;
+  r.info.clear();
 }
 
 cv::Mat Cartpole::render() const {

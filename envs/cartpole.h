@@ -38,11 +38,13 @@ class Cartpole : public Env {
  protected:
   Vec do_reset() override;
   StepResult do_step(const Vec& action) override;
+  void do_step_into(const Vec& action, StepResult& out) override;
   nlohmann::json save_dynamics() const override { return state(); }
   void load_dynamics(const nlohmann::json& s) override { set_state(s.get<std::vector<double>>()); }
 
  private:
   Vec observe() const;
+  void observe_into(Vec& out) const;
 
   EnvSpec spec_;
   double x_ = 0, x_dot_ = 0, theta_ = 0, theta_dot_ = 0;

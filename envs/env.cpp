@@ -71,19 +71,25 @@ std::string Env::check_action(const Vec& action) const {
 }
 
 StepResult Env::step(const Vec& action) {
+  StepResult r;
+  step_into(action, r);
+  return r;
+}
+
+void Env::step_into(const Vec& action, StepResult& r) {
   if (needs_reset_)
     throw std::logic_error(spec().id + ": step() called " +
                            (elapsed_ == 0 ? "before reset()" : "after the episode ended; call reset()"));
   const std::string bad = check_action(action);
   if (!bad.empty()) throw std::invalid_argument(bad);
-  StepResult r = do_step(action);
+  do_step_into(action, r);
+  r.truncated = false;
   ++elapsed_;
   const int64_t limit = spec().max_episode_steps;
   // As Gymnasium's TimeLimit: truncated on the step that reaches the limit,
   // even when that step also terminates (learners then treat it as terminal).
   if (limit > 0 && elapsed_ >= limit) r.truncated = true;
   if (r.terminated || r.truncated) needs_reset_ = true;
-  return r;
 }
 
 }  // namespace mvrl

@@ -63,6 +63,9 @@ class Env {
   // Throws std::invalid_argument for an action outside the action space and
   // std::logic_error when called before reset() or after the episode ended.
   StepResult step(const Vec& action);
+  // step() written into `out`, reusing its vectors' capacity: what VecEnv
+  // calls, so that envs with an in-place do_step_into allocate nothing.
+  void step_into(const Vec& action, StepResult& out);
   // "" when step() would accept `action`, else what is wrong with it (the
   // message step() throws), so a batch can be checked before any env moves.
   std::string check_action(const Vec& action) const;
@@ -81,6 +84,9 @@ class Env {
  protected:
   virtual Vec do_reset() = 0;
   virtual StepResult do_step(const Vec& action) = 0;  // sets terminated; the base sets truncated
+  // The same step written into `out` (every field set); envs whose step is
+  // cheap override it, the default moves do_step's result in.
+  virtual void do_step_into(const Vec& action, StepResult& out) { out = do_step(action); }
   Rng& rng() { return rng_; }
   // The env's own dynamic state for save_state(); envs that cannot save it
   // keep the default, which throws (resume then is refused, not wrong).

@@ -33,28 +33,38 @@ void MultiViewEnv::set_schedule(const ViewSchedule& s) {
 }
 
 MultiViewObs MultiViewEnv::reset(std::optional<uint64_t> seed) {
+  MultiViewObs o;
+  reset_into(seed, o);
+  return o;
+}
+
+void MultiViewEnv::reset_into(std::optional<uint64_t> seed, MultiViewObs& out) {
+  t_ = 0;
   if (seed || !seeded_) {
     const uint64_t s = seed.value_or(0);
     seeded_ = true;
     for (size_t j = 0; j < view_rngs_.size(); ++j) view_rngs_[j].reseed(derive_seed(s, RngStream::kViewNoise, j));
     schedule_rng_.reseed(derive_seed(s, RngStream::kViewSchedule));
-    t_ = 0;
-    return observe(env_->reset(derive_seed(s, RngStream::kBaseEnv)));
+    observe_into(env_->reset(derive_seed(s, RngStream::kBaseEnv)), out);
+    return;
   }
-  t_ = 0;
-  return observe(env_->reset());
+  observe_into(env_->reset(), out);
 }
 
 MultiViewStep MultiViewEnv::step(const Vec& action) {
-  StepResult r = env_->step(action);
-  ++t_;
   MultiViewStep out;
-  out.obs = observe(r.obs);
-  out.reward = r.reward;
-  out.terminated = r.terminated;
-  out.truncated = r.truncated;
-  out.info = std::move(r.info);
+  step_into(action, out);
   return out;
+}
+
+void MultiViewEnv::step_into(const Vec& action, MultiViewStep& out) {
+  env_->step_into(action, base_step_);
+  ++t_;
+  observe_into(base_step_.obs, out.obs);
+  out.reward = base_step_.reward;
+  out.terminated = base_step_.terminated;
+  out.truncated = base_step_.truncated;
+  out.info.swap(base_step_.info);
 }
 
 nlohmann::json MultiViewEnv::save_state() const {
@@ -87,9 +97,8 @@ void MultiViewEnv::load_state(const nlohmann::json& s) {
   }
 }
 
-MultiViewObs MultiViewEnv::observe(const Vec& base) {
+void MultiViewEnv::observe_into(const Vec& base, MultiViewObs& o) {
   const int n = num_views();
-  MultiViewObs o;
   o.views.resize(static_cast<size_t>(n));
   o.present.assign(static_cast<size_t>(n), 0);
   switch (schedule_.kind) {
@@ -100,9 +109,10 @@ MultiViewObs MultiViewEnv::observe(const Vec& base) {
   }
   for (int j = 0; j < n; ++j) {
     const size_t sz = static_cast<size_t>(spaces_[j].flat_size());
+    Vec& x = o.views[static_cast<size_t>(j)];
     // Every view's RNG advances every step, observed or not, so a view's
     // noise never depends on the schedule of the others.
-    Vec x = views_[j]->observe(base, view_rngs_[j]);
+    views_[j]->observe_into(base, view_rngs_[j], x);
     const bool scheduled = o.active < 0 || o.active == j;
     const bool may_fail = schedule_.dropout > 0 &&
                           (schedule_.dropout_views.empty() ||
@@ -110,17 +120,14 @@ MultiViewObs MultiViewEnv::observe(const Vec& base) {
                                schedule_.dropout_views.end());
     const bool failed = may_fail && schedule_rng_.bernoulli(schedule_.dropout);
     if (scheduled && !failed) {
-      o.views[j] = std::move(x);
       o.present[j] = 1;
     } else if (scheduled && schedule_.failure == SensorFailure::kNoise) {
-      Vec z(sz);
-      for (auto& e : z) e = static_cast<float>(schedule_.failure_noise_std * schedule_rng_.normal());
-      o.views[j] = std::move(z);
+      x.resize(sz);
+      for (auto& e : x) e = static_cast<float>(schedule_.failure_noise_std * schedule_rng_.normal());
     } else {
-      o.views[j] = Vec(sz, 0.0f);
+      x.assign(sz, 0.0f);
     }
   }
-  return o;
 }
 
 }  // namespace mvrl

@@ -65,6 +65,11 @@ class MultiViewEnv {
 
   MultiViewObs reset(std::optional<uint64_t> seed = std::nullopt);
   MultiViewStep step(const Vec& action);
+  // The same, written into `out` with its vectors' capacity reused: a
+  // VecEnv step through these allocates nothing for envs and views that
+  // write in place.
+  void reset_into(std::optional<uint64_t> seed, MultiViewObs& out);
+  void step_into(const Vec& action, MultiViewStep& out);
 
   int num_views() const { return static_cast<int>(views_.size()); }
   const std::vector<Space>& view_spaces() const { return spaces_; }
@@ -79,7 +84,7 @@ class MultiViewEnv {
   void load_state(const nlohmann::json& s);
 
  private:
-  MultiViewObs observe(const Vec& base);
+  void observe_into(const Vec& base, MultiViewObs& o);
 
   std::unique_ptr<Env> env_;
   std::vector<std::unique_ptr<View>> views_;
@@ -90,6 +95,7 @@ class MultiViewEnv {
   ViewSchedule schedule_;
   int64_t t_ = 0;
   bool seeded_ = false;
+  StepResult base_step_;  // the wrapped env's step, reused
 };
 
 }  // namespace mvrl

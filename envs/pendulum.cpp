@@ -32,7 +32,16 @@ void Pendulum::set_state(const std::vector<double>& s) {
 }
 
 Vec Pendulum::observe() const {
-  return {static_cast<float>(std::cos(th_)), static_cast<float>(std::sin(th_)), static_cast<float>(th_dot_)};
+  Vec o;
+  observe_into(o);
+  return o;
+}
+
+void Pendulum::observe_into(Vec& o) const {
+  o.resize(3);
+  o[0] = static_cast<float>(std::cos(th_));
+  o[1] = static_cast<float>(std::sin(th_));
+  o[2] = static_cast<float>(th_dot_);
 }
 
 Vec Pendulum::do_reset() {
@@ -42,16 +51,22 @@ Vec Pendulum::do_reset() {
 }
 
 StepResult Pendulum::do_step(const Vec& action) {
+  StepResult r;
+  do_step_into(action, r);
+  return r;
+}
+
+void Pendulum::do_step_into(const Vec& action, StepResult& r) {
   const double u = std::clamp(static_cast<double>(action[0]), -kMaxTorque, kMaxTorque);
   const double cost = std::pow(angle_normalize(th_), 2) + 0.1 * th_dot_ * th_dot_ + 0.001 * u * u;
   double new_th_dot = th_dot_ + (3.0 * g_ / (2.0 * kLength) * std::sin(th_) + 3.0 / (kMass * kLength * kLength) * u) * kDt;
   new_th_dot = std::clamp(new_th_dot, -kMaxSpeed, kMaxSpeed);
   th_ = th_ + new_th_dot * kDt;
   th_dot_ = new_th_dot;
-  StepResult r;
-  r.obs = observe();
+  observe_into(r.obs);
   r.reward = -cost;
-  return r;
+  r.terminated = false;
+  r.info.clear();
 }
 
 cv::Mat Pendulum::render() const {

@@ -54,19 +54,32 @@ std::string Space::describe() const {
   return os.str();
 }
 
+namespace {
+// check()'s test without its message: it runs for every action of every
+// step, and building an ostringstream costs more than a Cartpole step.
+bool accepts(const Space& s, const Vec& x, bool check_bounds) {
+  if (s.is_discrete()) {
+    if (x.size() != 1) return false;
+    const float a = x[0];
+    return std::isfinite(a) && std::floor(a) == a && a >= 0 && a < static_cast<float>(s.n);
+  }
+  if (static_cast<int64_t>(x.size()) != s.flat_size()) return false;
+  for (size_t i = 0; i < x.size(); ++i)
+    if (!std::isfinite(x[i]) || (check_bounds && (x[i] < s.low[i] || x[i] > s.high[i]))) return false;
+  return true;
+}
+}  // namespace
+
 std::string Space::check(const Vec& x, bool check_bounds) const {
+  if (accepts(*this, x, check_bounds)) return "";
   std::ostringstream os;
   if (is_discrete()) {
     if (x.size() != 1) {
       os << "expected one integer action in [0, " << n << "), got " << x.size() << " values";
       return os.str();
     }
-    const float a = x[0];
-    if (!std::isfinite(a) || std::floor(a) != a || a < 0 || a >= static_cast<float>(n)) {
-      os << "expected an integer action in [0, " << n << "), got " << a;
-      return os.str();
-    }
-    return "";
+    os << "expected an integer action in [0, " << n << "), got " << x[0];
+    return os.str();
   }
   if (static_cast<int64_t>(x.size()) != flat_size()) {
     os << "expected " << flat_size() << " values for " << describe() << ", got " << x.size();

@@ -25,20 +25,22 @@ void chunk(int n, int parts, int id, int& begin, int& end) {
 void ThreadPool::work(int id) {
   int seen = 0;
   while (true) {
-    const std::function<void(int)>* fn;
+    Trampoline call;
+    void* fn;
     int n;
     {
       std::unique_lock<std::mutex> lock(m_);
       cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
       if (stop_) return;
       seen = generation_;
+      call = call_;
       fn = fn_;
       n = n_;
     }
     int b, e;
     chunk(n, size(), id, b, e);
     try {
-      for (int i = b; i < e; ++i) (*fn)(i);
+      for (int i = b; i < e; ++i) call(fn, i);
     } catch (...) {
       std::lock_guard<std::mutex> lock(m_);
       if (!error_) error_ = std::current_exception();
@@ -50,14 +52,11 @@ void ThreadPool::work(int id) {
   }
 }
 
-void ThreadPool::parallel_for(int n, const std::function<void(int)>& fn) {
-  if (workers_.empty() || n <= 1) {
-    for (int i = 0; i < n; ++i) fn(i);
-    return;
-  }
+void ThreadPool::run(int n, Trampoline call, void* fn) {
   {
     std::lock_guard<std::mutex> lock(m_);
-    fn_ = &fn;
+    call_ = call;
+    fn_ = fn;
     n_ = n;
     pending_ = static_cast<int>(workers_.size());
     error_ = nullptr;
@@ -68,7 +67,7 @@ void ThreadPool::parallel_for(int n, const std::function<void(int)>& fn) {
   chunk(n, size(), 0, b, e);
   std::exception_ptr mine;
   try {
-    for (int i = b; i < e; ++i) fn(i);
+    for (int i = b; i < e; ++i) call(fn, i);
   } catch (...) {
     mine = std::current_exception();
   }

@@ -44,12 +44,12 @@ Space NormalizeView::bind(const Space& input, const EnvSpec& env) {
   return Space::box(input.shape, -c, c);
 }
 
-Vec NormalizeView::observe(const Vec& x, Rng&) {
-  Vec y(x.size());
+void NormalizeView::observe_into(const Vec& x, Rng&, Vec& y) {
+  y.resize(x.size());
   const float c = o_.clip > 0 ? static_cast<float>(o_.clip) : kInf;
   if (o_.mode == Mode::kFixed) {
     for (size_t i = 0; i < x.size(); ++i) y[i] = std::clamp((x[i] - o_.mean[i]) / o_.std[i], -c, c);
-    return y;
+    return;
   }
   count_ += 1;
   for (size_t i = 0; i < x.size(); ++i) {
@@ -59,7 +59,6 @@ Vec NormalizeView::observe(const Vec& x, Rng&) {
     const double var = count_ > 1 ? m2_[i] / (count_ - 1) : 1.0;
     y[i] = std::clamp(static_cast<float>((x[i] - count_mean_[i]) / std::sqrt(var + 1e-8)), -c, c);
   }
-  return y;
 }
 
 nlohmann::json NormalizeView::save_state() const {
@@ -82,10 +81,9 @@ Space PadView::bind(const Space& input, const EnvSpec&) {
   return Space::box({input.shape[0] + dims_}, lo, hi);
 }
 
-Vec PadView::observe(const Vec& x, Rng&) {
-  Vec y = x;
+void PadView::observe_into(const Vec& x, Rng&, Vec& y) {
+  y.assign(x.begin(), x.end());
   y.insert(y.end(), static_cast<size_t>(dims_), value_);
-  return y;
 }
 
 Space GaussianNoiseView::bind(const Space& input, const EnvSpec&) {
@@ -93,10 +91,9 @@ Space GaussianNoiseView::bind(const Space& input, const EnvSpec&) {
   return Space::box(input.shape, -kInf, kInf);
 }
 
-Vec GaussianNoiseView::observe(const Vec& x, Rng& rng) {
-  Vec y(x.size());
+void GaussianNoiseView::observe_into(const Vec& x, Rng& rng, Vec& y) {
+  y.resize(x.size());
   for (size_t i = 0; i < x.size(); ++i) y[i] = x[i] + static_cast<float>(std_ * rng.normal());
-  return y;
 }
 
 ComposeView::ComposeView(std::vector<std::unique_ptr<View>> parts, std::string type)
@@ -110,10 +107,14 @@ Space ComposeView::bind(const Space& input, const EnvSpec& env) {
   return s;
 }
 
-Vec ComposeView::observe(const Vec& input, Rng& rng) {
-  Vec x = input;
-  for (auto& p : parts_) x = p->observe(x, rng);
-  return x;
+void ComposeView::observe_into(const Vec& input, Rng& rng, Vec& out) {
+  between_.resize(parts_.size() - 1);
+  const Vec* x = &input;
+  for (size_t k = 0; k + 1 < parts_.size(); ++k) {
+    parts_[k]->observe_into(*x, rng, between_[k]);
+    x = &between_[k];
+  }
+  parts_.back()->observe_into(*x, rng, out);
 }
 
 std::unique_ptr<View> ComposeView::clone() const {

@@ -21,6 +21,10 @@ class View {
   // Called once with the space the view receives; returns the view's space.
   virtual Space bind(const Space& input, const EnvSpec& env) = 0;
   virtual Vec observe(const Vec& input, Rng& rng) = 0;
+  // observe() written into `out`, whose capacity is reused, so a VecEnv
+  // step allocates nothing. `input` and `out` are different vectors. Views
+  // that do not override it pay one allocation.
+  virtual void observe_into(const Vec& input, Rng& rng, Vec& out) { out = observe(input, rng); }
   // Views are copied for every env of a VecEnv (state such as running
   // statistics is copied as it is).
   virtual std::unique_ptr<View> clone() const = 0;
@@ -30,11 +34,22 @@ class View {
 };
 
 // The base observation, unchanged.
-class IdentityView : public View {
+// A view of vectors that writes in place: observe() is observe_into() into a new vector.
+class InPlaceView : public View {
+ public:
+  Vec observe(const Vec& input, Rng& rng) final {
+    Vec out;
+    observe_into(input, rng, out);
+    return out;
+  }
+  void observe_into(const Vec& input, Rng& rng, Vec& out) override = 0;
+};
+
+class IdentityView : public InPlaceView {
  public:
   std::string type() const override { return "identity"; }
   Space bind(const Space& input, const EnvSpec&) override { return input; }
-  Vec observe(const Vec& input, Rng&) override { return input; }
+  void observe_into(const Vec& input, Rng&, Vec& out) override { out.assign(input.begin(), input.end()); }
   std::unique_ptr<View> clone() const override { return std::make_unique<IdentityView>(*this); }
 };
 
@@ -43,7 +58,7 @@ class IdentityView : public View {
 // default, or those of random or of trained-policy rollouts; EnvSpec).
 // mode "running" instead tracks mean and variance of what it sees
 // (Welford), as VecNormalize does.
-class NormalizeView : public View {
+class NormalizeView : public InPlaceView {
  public:
   enum class Mode { kFixed, kRunning };
   enum class Stats { kPooled, kRandom, kPolicy };
@@ -56,7 +71,7 @@ class NormalizeView : public View {
   explicit NormalizeView(Options o) : o_(std::move(o)) {}
   std::string type() const override { return "normalize"; }
   Space bind(const Space& input, const EnvSpec& env) override;
-  Vec observe(const Vec& input, Rng&) override;
+  void observe_into(const Vec& input, Rng&, Vec& out) override;
   std::unique_ptr<View> clone() const override { return std::make_unique<NormalizeView>(*this); }
   nlohmann::json save_state() const override;
   void load_state(const nlohmann::json& s) override;
@@ -68,12 +83,12 @@ class NormalizeView : public View {
 };
 
 // Appends `dims` dummy elements of constant `value`.
-class PadView : public View {
+class PadView : public InPlaceView {
  public:
   PadView(int64_t dims, float value) : dims_(dims), value_(value) {}
   std::string type() const override { return "pad"; }
   Space bind(const Space& input, const EnvSpec&) override;
-  Vec observe(const Vec& input, Rng&) override;
+  void observe_into(const Vec& input, Rng&, Vec& out) override;
   std::unique_ptr<View> clone() const override { return std::make_unique<PadView>(*this); }
 
  private:
@@ -82,12 +97,12 @@ class PadView : public View {
 };
 
 // Adds N(0, std^2) noise to every element.
-class GaussianNoiseView : public View {
+class GaussianNoiseView : public InPlaceView {
  public:
   explicit GaussianNoiseView(double std) : std_(std) {}
   std::string type() const override { return "gaussian_noise"; }
   Space bind(const Space& input, const EnvSpec&) override;
-  Vec observe(const Vec& input, Rng& rng) override;
+  void observe_into(const Vec& input, Rng& rng, Vec& out) override;
   std::unique_ptr<View> clone() const override { return std::make_unique<GaussianNoiseView>(*this); }
 
  private:
@@ -95,12 +110,12 @@ class GaussianNoiseView : public View {
 };
 
 // Applies its parts in order: the output of one is the input of the next.
-class ComposeView : public View {
+class ComposeView : public InPlaceView {
  public:
   explicit ComposeView(std::vector<std::unique_ptr<View>> parts, std::string type = "compose");
   std::string type() const override { return type_; }
   Space bind(const Space& input, const EnvSpec& env) override;
-  Vec observe(const Vec& input, Rng& rng) override;
+  void observe_into(const Vec& input, Rng& rng, Vec& out) override;
   std::unique_ptr<View> clone() const override;
   nlohmann::json save_state() const override;
   void load_state(const nlohmann::json& s) override;
@@ -108,6 +123,7 @@ class ComposeView : public View {
  private:
   std::vector<std::unique_ptr<View>> parts_;
   std::string type_;
+  std::vector<Vec> between_;  // the parts' intermediate outputs, reused every step
 };
 
 // The paper's second view for policy learning: normalised observation, plus

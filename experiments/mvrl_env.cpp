@@ -252,7 +252,7 @@ int bench(const Args& a) {
   const int64_t steps = a.steps > 0 ? a.steps : 200000;
   using clock = std::chrono::steady_clock;
   // Single env, the plain Env interface (no views), resets included.
-  double single_sps, single_cpu_sps, multi_sps, vec_sps;
+  double single_sps, single_cpu_sps, multi_sps, vec_sps, vec_in_place_sps;
   {
     auto env = make_env(cfg.name, cfg.options);
     Rng rng(1);
@@ -290,6 +290,15 @@ int bench(const Args& a) {
     const auto t0 = clock::now();
     for (int64_t t = 0; t < iters; ++t) vec.step(actions[t]);
     vec_sps = iters * a.num_envs / std::chrono::duration<double>(clock::now() - t0).count();
+    // The in-place path a rollout uses: the same actions as float rows, read
+    // where they lie, results in the VecEnv's own buffers.
+    const torch::Tensor rows = actions.to(torch::kFloat32).reshape({iters, -1}).contiguous();
+    const float* rp = rows.data_ptr<float>();
+    const int64_t width = rows.size(1);
+    vec.reset_in_place(a.seed);
+    const auto t1 = clock::now();
+    for (int64_t t = 0; t < iters; ++t) vec.step_in_place(rp + t * width);
+    vec_in_place_sps = iters * a.num_envs / std::chrono::duration<double>(clock::now() - t1).count();
   }
   json line = {{"env", cfg.name},
                {"views", cfg.view_names.size()},
@@ -297,7 +306,11 @@ int bench(const Args& a) {
                {"single_env_steps_per_s", std::round(single_sps)},
                {"single_env_steps_per_cpu_s", std::round(single_cpu_sps)},
                {"multi_view_env_steps_per_s", std::round(multi_sps)},
-               {"vec_env", {{"num_envs", a.num_envs}, {"threads", a.threads}, {"steps_per_s", std::round(vec_sps)}}}};
+               {"vec_env",
+                {{"num_envs", a.num_envs},
+                 {"threads", a.threads},
+                 {"steps_per_s", std::round(vec_sps)},
+                 {"in_place_steps_per_s", std::round(vec_in_place_sps)}}}};
   std::cout << line.dump() << std::endl;
   return 0;
 }

@@ -97,11 +97,22 @@ TEST_CASE("ppo fused: only plain MLP actor-critics on the CPU take the fast path
 }
 
 TEST_CASE("ppo fused: rollout inference matches the module's forward, and samples from it", "[ppo]") {
+  // Widths below, at and above the kernels' 16-output blocks, row counts
+  // below and above their 4-row blocks, both activations.
+  struct Shape {
+    std::vector<int64_t> hidden;
+    int64_t rows;
+    Activation activation;
+  };
+  const std::vector<Shape> shapes = {{{20, 12}, 6, Activation::kTanh}, {{64, 33}, 9, Activation::kRelu},
+                                     {{16, 64}, 3, Activation::kTanh}};
+  for (const Shape& shape : shapes)
   for (const bool discrete : {true, false}) {
-    CAPTURE(discrete);
+    CAPTURE(discrete, shape.hidden, shape.rows);
     torch::manual_seed(5);
-    const int64_t N = 6, D = 4, A = discrete ? 3 : 2;
-    ActorCritic model(ActorCriticOptions(D, A, discrete).hidden({20, 12}).init_log_std(-0.5));
+    const int64_t N = shape.rows, D = 4, A = discrete ? 3 : 2;
+    ActorCritic model(
+        ActorCriticOptions(D, A, discrete).hidden(shape.hidden).activation(shape.activation).init_log_std(-0.5));
     {
       torch::NoGradGuard g;
       for (auto& p : model->parameters()) p.add_(torch::randn_like(p) * 0.3);

@@ -201,3 +201,46 @@ TEST_CASE("views: a user view is one class and one registration", "[views]") {
   const auto o = env->reset(0);
   for (int k = 0; k < 4; ++k) REQUIRE(o.views[1][k] == Approx(3 * o.views[0][k]));
 }
+
+TEST_CASE("views: observe_into overwrites an output of any size and content, as observe computes", "[views]") {
+  // VecEnv reuses each env's output vectors from step to step: a view that
+  // wrote in place must not keep anything of what the vector held before.
+  auto env = make_multi_view_env(two_view_config());
+  const EnvSpec& spec = env->spec();
+  const Vec x{0.1f, -0.5f, 0.02f, 0.8f};
+  const std::vector<json> configs = {
+      {{"type", "identity"}},
+      {{"type", "pad"}, {"dims", 3}, {"value", 0.5}},
+      {{"type", "gaussian_noise"}, {"std", 0.2}},
+      {{"type", "normalize"}},
+      {{"type", "normalize"}, {"mode", "running"}},
+      {{"type", "paper_noisy"}},
+  };
+  for (const json& cfg : configs) {
+    INFO(cfg.dump());
+    ConfigReader ra(cfg, "view"), rb(cfg, "view");
+    auto fresh = make_view(ra), reused = make_view(rb);
+    const Space out_space = fresh->bind(spec.observation_space, spec);
+    reused->bind(spec.observation_space, spec);
+    Rng rng_a(3), rng_b(3);
+    Vec out(17, 123.0f);  // longer than any output, full of garbage
+    for (int t = 0; t < 5; ++t) {
+      Vec in = x;
+      in[0] += 0.1f * static_cast<float>(t);
+      const Vec expected = fresh->observe(in, rng_a);
+      reused->observe_into(in, rng_b, out);
+      REQUIRE(static_cast<int64_t>(expected.size()) == out_space.flat_size());
+      REQUIRE(out == expected);
+      out.resize(out.size() + 2, -7.0f);  // grow it again with garbage
+    }
+  }
+  // The deterministic ones against their definitions.
+  json pad = {{"type", "pad"}, {"dims", 2}, {"value", 0.5}};
+  ConfigReader rp(pad, "view");
+  auto p = make_view(rp);
+  p->bind(spec.observation_space, spec);
+  Rng rng(0);
+  Vec out(9, 1.0f);
+  p->observe_into(x, rng, out);
+  REQUIRE(out == Vec{0.1f, -0.5f, 0.02f, 0.8f, 0.5f, 0.5f});
+}

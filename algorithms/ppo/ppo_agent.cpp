@@ -137,6 +137,14 @@ int64_t PpoAgent::iterate(ScalarWriter& log, int64_t step_base) {
   return interactions_per_iteration();
 }
 
+namespace {
+bool aliases(const torch::Tensor& x, const VecObs& obs) {
+  for (const auto& v : obs.views)
+    if (x.is_alias_of(v)) return true;
+  return false;
+}
+}  // namespace
+
 PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
   c10::InferenceMode inference;  // cheaper dispatch than NoGradGuard; rollout tensors are only read later
   const int64_t T = config_.horizon, N = env_->num_envs();
@@ -155,7 +163,20 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
   float* ends_p = ends.data_ptr<float>();
   bool* starts_p = starts.data_ptr<bool>();
   float* trunc_values_p = trunc_values.data_ptr<float>();
-  if (fused_) fused_->prepare_act();
+  // The fused path writes actions, log-probs and values straight into
+  // [T, N] buffers too (no tensor per step).
+  torch::Tensor fused_actions, fused_logps, fused_values;
+  const Space& action_space = env_->action_space();
+  const int64_t A = action_space.is_discrete() ? 1 : action_space.flat_size();
+  std::vector<float> discrete_rows(action_space.is_discrete() ? static_cast<size_t>(N) : 0);
+  if (fused_) {
+    fused_->prepare_act();
+    fused_actions = action_space.is_discrete() ? torch::empty({T, N}, torch::kInt64) : torch::empty({T, N, A}, f32);
+    fused_logps = torch::empty({T, N}, f32);
+    fused_values = torch::empty({T, N}, f32);
+  }
+  // Two [N] flags in turn: one is starts_ (read this step), the other is written.
+  const torch::Tensor ended_flags[2] = {torch::empty({N}, torch::kBool), torch::empty({N}, torch::kBool)};
   // Data-parallel: each rank normalises with its own running statistics
   // during the rollout; at its end all ranks merge (one all-reduce).
   std::vector<torch::Tensor> normalizer_at_start;
@@ -171,25 +192,36 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
       states[3].push_back(state_.critic_c);
     }
     torch::Tensor action, log_prob, value;
+    const VecStep* step = nullptr;
     if (fused_) {
-      auto a = fused_->act(x);
-      action = a.action, log_prob = a.log_prob, value = a.value;
+      void* a = action_space.is_discrete() ? static_cast<void*>(fused_actions.data_ptr<int64_t>() + t * N)
+                                           : static_cast<void*>(fused_actions.data_ptr<float>() + t * N * A);
+      fused_->act_into(x, /*deterministic=*/false, a, fused_logps.data_ptr<float>() + t * N,
+                       fused_values.data_ptr<float>() + t * N);
+      const float* rows = static_cast<const float*>(a);
+      if (action_space.is_discrete()) {
+        for (int64_t n = 0; n < N; ++n) discrete_rows[static_cast<size_t>(n)] = static_cast<float>(static_cast<const int64_t*>(a)[n]);
+        rows = discrete_rows.data();
+      }
+      // The env's own buffers, no copy: s.obs stays valid through the next
+      // step, which is all obs_ needs.
+      step = &env_->step_in_place(rows);
+      if (observer_) action = fused_actions[t];
     } else {
       auto [dist, v] = model_->forward(x, config_.recurrent ? &state_ : nullptr);
       action = dist.sample(), log_prob = dist.log_prob(action), value = v;
+      step = &env_->step_in_place(action);
     }
-    VecStep s = env_->step(action);
+    const VecStep& s = *step;
     if (observer_) observer_(obs_, action, s);
 
     // A truncated episode's last state is not terminal: bootstrap from the
     // value of its final observation (computed with the state it ended in).
-    const torch::Tensor reward = s.reward.contiguous(), terminated = s.terminated.contiguous(),
-                        truncated = s.truncated.contiguous();
-    const float* rew = reward.data_ptr<float>();
-    const bool* term = terminated.data_ptr<bool>();
-    const bool* trunc = truncated.data_ptr<bool>();
+    const float* rew = s.reward.data_ptr<float>();
+    const bool* term = s.terminated.data_ptr<bool>();
+    const bool* trunc = s.truncated.data_ptr<bool>();
     const bool* was_start = starts_.data_ptr<bool>();
-    torch::Tensor ended = torch::empty({N}, torch::kBool);
+    const torch::Tensor& ended = ended_flags[t % 2];
     bool* ended_p = ended.data_ptr<bool>();
     bool any_truncated = false;
     for (int64_t n = 0, i = t * N; n < N; ++n, ++i) {
@@ -207,24 +239,27 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
       for (int64_t n = 0; n < N; ++n)
         if (trunc[n] && !term[n]) trunc_values_p[t * N + n] = v.data_ptr<float>()[n];
     }
-    obs.push_back(x);
-    actions.push_back(action);
-    logps.push_back(log_prob);
-    values.push_back(value);
+    // The step after next overwrites the env's buffer that x may be a view of.
+    obs.push_back(aliases(x, obs_) ? x.clone() : x);
+    if (!fused_) {
+      actions.push_back(action);
+      logps.push_back(log_prob);
+      values.push_back(value);
+    }
     for (const auto& e : s.episodes) {
       const int64_t step = step_base + (t + 1) * N * world_;
       log.write(step, tag_ + "episode_return", e.ret);
       log.write(step, tag_ + "episode_length", static_cast<double>(e.length));
     }
-    obs_ = std::move(s.obs);
+    obs_ = s.obs;
     starts_ = ended;
   }
   if (!normalizer_at_start.empty()) merge_rollout_normalizer(normalizer_at_start);
   Rollout r;
   r.obs = torch::stack(obs);
-  r.actions = torch::stack(actions);
-  r.log_probs = torch::stack(logps);
-  r.values = torch::stack(values);
+  r.actions = fused_ ? fused_actions : torch::stack(actions);
+  r.log_probs = fused_ ? fused_logps : torch::stack(logps);
+  r.values = fused_ ? fused_values : torch::stack(values);
   r.rewards = rewards.to(dev);
   r.terminated = terms.to(dev);
   r.ended = ends.to(dev);

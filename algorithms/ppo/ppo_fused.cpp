@@ -5,6 +5,10 @@
 
 #include <Eigen/Core>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace mvrl {
 
 namespace {
@@ -33,29 +37,16 @@ void tanh_in_place(float* x, int64_t n) {
   Eigen::Map<Eigen::ArrayXf> a(x, n);
   a = a.tanh();
 }
-}  // namespace
 
-void FusedPpo::prepare_act() {
-  for (Net* net : {&actor_, &critic_}) {
-    net->weight_t.resize(net->layers.size());
-    net->row.resize(net->layers.size());
-    for (size_t l = 0; l < net->layers.size(); ++l) {
-      const torch::Tensor w = net->layers[l].weight.detach().t().contiguous();  // [in, out]
-      net->weight_t[l].assign(w.data_ptr<float>(), w.data_ptr<float>() + w.numel());
-      net->row[l].resize(w.size(1));
-    }
-  }
-}
-
-void FusedPpo::forward_row(Net& net, const float* x, float* out) {
-  for (size_t l = 0; l < net.layers.size(); ++l) {
-    const int64_t in = net.layers[l].weight.size(1), width = net.layers[l].weight.size(0);
-    float* y = l + 1 < net.layers.size() ? net.row[l].data() : out;
-    const float* b = net.layers[l].bias.data_ptr<float>();
-    const float* wt = net.weight_t[l].data();
-    // y = b + x W^T, 16 outputs at a time held in registers, accumulating
-    // rows of W^T (so the compiler vectorises without reassociating sums).
-    constexpr int64_t kBlock = 16;
+// y [rows, width] = b + x [rows, in] W^T, with W^T given as [in, width]:
+// the rollout's forward pass for a few envs, matrix-vector work that a BLAS
+// call's overhead would dominate. 16 outputs at a time are accumulated in
+// registers from rows of W^T (so the compiler vectorises without
+// reassociating sums).
+void dense_rows_generic(const float* x, int64_t rows, int64_t in, const float* wt, const float* b, int64_t width,
+                        float* y) {
+  constexpr int64_t kBlock = 16;
+  for (int64_t r = 0; r < rows; ++r, x += in, y += width) {
     int64_t k0 = 0;
     for (; k0 + kBlock <= width; k0 += kBlock) {
       float acc[kBlock];
@@ -72,37 +63,125 @@ void FusedPpo::forward_row(Net& net, const float* x, float* out) {
       for (int64_t i = 0; i < in; ++i) acc += x[i] * wt[i * width + k];
       y[k] = acc;
     }
-    if (l + 1 < net.layers.size()) {
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// The same with AVX2 + FMA, R rows at a time so that each load of W^T serves
+// R rows (4 rows x 16 outputs = 8 accumulator registers). Written with
+// intrinsics: GCC's auto-vectoriser turned the plain-loop form of this
+// block into code 5x slower than the one-row loop. 7x the generic kernel on
+// 4 x 64 x 64 here.
+template <int R>
+__attribute__((target("avx2,fma"), always_inline)) inline void dense_block_avx2(const float* x, int64_t in,
+                                                                                const float* wt, const float* b,
+                                                                                int64_t width, float* y) {
+  int64_t k0 = 0;
+  for (; k0 + 16 <= width; k0 += 16) {
+    __m256 lo[R], hi[R];
+    const __m256 b0 = _mm256_loadu_ps(b + k0), b1 = _mm256_loadu_ps(b + k0 + 8);
+    for (int r = 0; r < R; ++r) lo[r] = b0, hi[r] = b1;
+    for (int64_t i = 0; i < in; ++i) {
+      const __m256 w0 = _mm256_loadu_ps(wt + i * width + k0), w1 = _mm256_loadu_ps(wt + i * width + k0 + 8);
+      for (int r = 0; r < R; ++r) {
+        const __m256 xi = _mm256_broadcast_ss(x + r * in + i);
+        lo[r] = _mm256_fmadd_ps(xi, w0, lo[r]);
+        hi[r] = _mm256_fmadd_ps(xi, w1, hi[r]);
+      }
+    }
+    for (int r = 0; r < R; ++r) {
+      _mm256_storeu_ps(y + r * width + k0, lo[r]);
+      _mm256_storeu_ps(y + r * width + k0 + 8, hi[r]);
+    }
+  }
+  for (int r = 0; r < R; ++r)
+    for (int64_t k = k0; k < width; ++k) {
+      float acc = b[k];
+      for (int64_t i = 0; i < in; ++i) acc += x[r * in + i] * wt[i * width + k];
+      y[r * width + k] = acc;
+    }
+}
+
+__attribute__((target("avx2,fma"))) void dense_rows_avx2(const float* x, int64_t rows, int64_t in, const float* wt,
+                                                         const float* b, int64_t width, float* y) {
+  int64_t r = 0;
+  for (; r + 4 <= rows; r += 4) dense_block_avx2<4>(x + r * in, in, wt, b, width, y + r * width);
+  for (; r < rows; ++r) dense_block_avx2<1>(x + r * in, in, wt, b, width, y + r * width);
+}
+#endif
+
+// The build targets plain x86-64; the AVX2 kernel is chosen where the CPU has it.
+void dense_rows(const float* x, int64_t rows, int64_t in, const float* wt, const float* b, int64_t width, float* y) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if (avx2) return dense_rows_avx2(x, rows, in, wt, b, width, y);
+#endif
+  dense_rows_generic(x, rows, in, wt, b, width, y);
+}
+}  // namespace
+
+void FusedPpo::prepare_act() {
+  for (Net* net : {&actor_, &critic_}) {
+    net->weight_t.resize(net->layers.size());
+    net->rows.resize(net->layers.size());
+    for (size_t l = 0; l < net->layers.size(); ++l) {
+      const torch::Tensor w = net->layers[l].weight.detach().t().contiguous();  // [in, out]
+      net->weight_t[l].assign(w.data_ptr<float>(), w.data_ptr<float>() + w.numel());
+    }
+  }
+}
+
+void FusedPpo::forward_rows(Net& net, const float* x, int64_t rows, float* out) {
+  for (size_t l = 0; l < net.layers.size(); ++l) {
+    const int64_t in = net.layers[l].weight.size(1), width = net.layers[l].weight.size(0);
+    const bool hidden = l + 1 < net.layers.size();
+    if (hidden) net.rows[l].resize(static_cast<size_t>(rows * width));
+    float* y = hidden ? net.rows[l].data() : out;
+    dense_rows(x, rows, in, net.weight_t[l].data(), net.layers[l].bias.data_ptr<float>(), width, y);
+    if (hidden) {
       if (relu_)
-        for (int64_t k = 0; k < width; ++k) y[k] = std::max(y[k], 0.f);
+        for (int64_t k = 0; k < rows * width; ++k) y[k] = std::max(y[k], 0.f);
       else
-        tanh_in_place(y, width);
+        tanh_in_place(y, rows * width);
     }
     x = y;
   }
 }
 
-FusedPpo::Act FusedPpo::act(const torch::Tensor& obs_in, bool deterministic) {
+FusedPpo::Act FusedPpo::act(const torch::Tensor& obs, bool deterministic) {
+  const int64_t N = obs.size(0);
+  Act r;
+  r.log_prob = torch::empty({N});
+  r.value = torch::empty({N});
+  r.action = discrete_ ? torch::empty({N}, torch::kInt64) : torch::empty({N, action_dim_});
+  act_into(obs, deterministic, r.action.data_ptr(), r.log_prob.data_ptr<float>(), r.value.data_ptr<float>());
+  return r;
+}
+
+void FusedPpo::act_into(const torch::Tensor& obs_in, bool deterministic, void* action, float* lp, float* v) {
   torch::NoGradGuard no_grad;
   TORCH_CHECK(!actor_.weight_t.empty(), "FusedPpo::act: call prepare_act() first");
   const torch::Tensor obs = obs_in.contiguous();
   const int64_t N = obs.size(0), D = obs.size(1), A = action_dim_;
   TORCH_CHECK(D == actor_.layers[0].weight.size(1), "FusedPpo::act: observations have ", D, " features, the model ",
               actor_.layers[0].weight.size(1));
-  Act r;
-  r.log_prob = torch::empty({N});
-  r.value = torch::empty({N});
-  // One uniform per row (inverse-CDF sampling) or one normal per dimension.
-  torch::Tensor noise;
-  if (!deterministic) noise = discrete_ ? torch::rand({N}) : torch::randn({N, A});
-  r.action = discrete_ ? torch::empty({N}, torch::kInt64) : torch::empty({N, A});
-  std::vector<float> head(A);
+  // One uniform per row (inverse-CDF sampling) or one normal per dimension:
+  // the numbers torch::rand / torch::randn of that shape would draw.
+  const std::vector<int64_t> noise_shape = discrete_ ? std::vector<int64_t>{N} : std::vector<int64_t>{N, A};
+  if (!deterministic) {
+    if (!noise_.defined() || noise_.sizes() != c10::IntArrayRef(noise_shape)) noise_ = torch::empty(noise_shape);
+    if (discrete_)
+      noise_.uniform_();
+    else
+      noise_.normal_();
+  }
+  const torch::Tensor& noise = noise_;
+  heads_.resize(static_cast<size_t>(N * A));
   const float* x = obs.data_ptr<float>();
-  float* lp = r.log_prob.data_ptr<float>();
-  float* v = r.value.data_ptr<float>();
+  forward_rows(actor_, x, N, heads_.data());
+  forward_rows(critic_, x, N, v);
   for (int64_t n = 0; n < N; ++n) {
-    forward_row(actor_, x + n * D, head.data());
-    forward_row(critic_, x + n * D, v + n);
+    const float* head = heads_.data() + n * A;
     if (discrete_) {
       float m = head[0];
       for (int64_t j = 1; j < A; ++j) m = std::max(m, head[j]);
@@ -119,11 +198,11 @@ FusedPpo::Act FusedPpo::act(const torch::Tensor& obs_in, bool deterministic) {
           if (u < c) break;
         }
       }
-      r.action.data_ptr<int64_t>()[n] = a;
+      static_cast<int64_t*>(action)[n] = a;
       lp[n] = static_cast<float>(head[a] - m - std::log(z));
     } else {
       const float* s = log_std_.data_ptr<float>();
-      float* out = r.action.data_ptr<float>() + n * A;
+      float* out = static_cast<float*>(action) + n * A;
       double logp = 0;
       for (int64_t j = 0; j < A; ++j) {
         const double ls = std::clamp<double>(s[j], min_log_std_, max_log_std_);
@@ -134,7 +213,6 @@ FusedPpo::Act FusedPpo::act(const torch::Tensor& obs_in, bool deterministic) {
       lp[n] = static_cast<float>(logp);
     }
   }
-  return r;
 }
 
 bool FusedPpo::supports(const ActorCriticImpl& model, const PpoConfig& config) {

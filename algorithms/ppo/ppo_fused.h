@@ -59,6 +59,10 @@ class FusedPpo {
   };
   void prepare_act();
   Act act(const torch::Tensor& obs, bool deterministic = false);
+  // The same written through pointers to N rows: `action` is int64 [N] for
+  // a Discrete head, float [N, A] for a Gaussian one. The rollout writes
+  // straight into its [T, N] buffers with this: no tensor per step.
+  void act_into(const torch::Tensor& obs, bool deterministic, void* action, float* log_prob, float* value);
 
  private:
   struct Layer {
@@ -70,13 +74,15 @@ class FusedPpo {
     std::vector<torch::Tensor> d_hidden;     // their gradients
     torch::Tensor output, d_output;
     std::vector<std::vector<float>> weight_t;  // [in][out] copies for act()
-    std::vector<std::vector<float>> row;       // act()'s per-layer scratch
+    std::vector<std::vector<float>> rows;      // act()'s per-layer scratch, [N, width]
   };
   void forward(Net& net, const torch::Tensor& obs);
   void backward(Net& net, const torch::Tensor& obs);  // from net.d_output
   void allocate(Net& net, int64_t batch);
-  // One row through a net with the transposed weights of prepare_act().
-  void forward_row(Net& net, const float* x, float* out);
+  // Rows [N, in] through a net with the transposed weights of prepare_act().
+  void forward_rows(Net& net, const float* x, int64_t rows, float* out);
+  std::vector<float> heads_;  // act()'s actor outputs, [N, A]
+  torch::Tensor noise_;       // act()'s random numbers, refilled in place
 
   PpoConfig config_;
   bool discrete_;
