@@ -23,14 +23,17 @@ torch::Tensor autograd_loss(ActorCritic& model, const PpoConfig& c, const torch:
   return ppo_minibatch_loss(dist, values, {actions, old_logp, old_v, adv, ret}, c, acc);
 }
 
-void check_against_autograd(bool discrete, const std::string& activation, bool clip_value_loss) {
-  CAPTURE(discrete, activation, clip_value_loss);
+// Layers of up to 8 inputs or outputs take plain loops, wider ones BLAS:
+// {16, 8} on 5 inputs has only thin layers but one, {24, 20} on 12 has both kinds.
+void check_against_autograd(bool discrete, const std::string& activation, bool clip_value_loss,
+                            std::vector<int64_t> hidden = {16, 8}, int64_t D = 5) {
+  CAPTURE(discrete, activation, clip_value_loss, hidden, D);
   torch::manual_seed(3);
-  const int64_t B = 37, D = 5, A = discrete ? 3 : 2;
+  const int64_t B = 37, A = discrete ? 3 : 2;
   PpoConfig c;
   c.entropy_coef = 0.05;
   c.clip_value_loss = clip_value_loss;
-  ActorCritic model(ActorCriticOptions(D, A, discrete).hidden({16, 8}).activation(parse_choice("activation", activation, activation_names())).init_log_std(-0.3));
+  ActorCritic model(ActorCriticOptions(D, A, discrete).hidden(hidden).activation(parse_choice("activation", activation, activation_names())).init_log_std(-0.3));
   // Larger output weights than PPO's init, so ratios leave the clip range.
   {
     torch::NoGradGuard g;
@@ -61,8 +64,12 @@ void check_against_autograd(bool discrete, const std::string& activation, bool c
   REQUIRE(acc["clip_fraction"] < 0.95);
   const auto params = model->named_parameters();
   for (size_t i = 0; i < params.size(); ++i) {
-    CAPTURE(params[i].key());
-    REQUIRE(torch::allclose(params[i].value().grad(), expected[i], 1e-4, 1e-5));
+    // Normwise: the loops and BLAS sum the rows in different orders, and an
+    // element near zero can differ by float rounding of the tensor's scale.
+    const double err = (params[i].value().grad() - expected[i]).norm().item<double>();
+    const double scale = expected[i].norm().item<double>();
+    CAPTURE(params[i].key(), err, scale);
+    REQUIRE(err <= 1e-4 * scale + 1e-6);
   }
 }
 
@@ -73,6 +80,8 @@ TEST_CASE("ppo fused: loss and gradients equal autograd's (categorical, Gaussian
   check_against_autograd(true, "relu", false);
   check_against_autograd(false, "tanh", true);
   check_against_autograd(false, "relu", false);
+  check_against_autograd(true, "tanh", true, {24, 20}, 12);
+  check_against_autograd(false, "relu", true, {24, 20}, 12);
 }
 
 TEST_CASE("ppo fused: only plain MLP actor-critics on the CPU take the fast path", "[ppo]") {

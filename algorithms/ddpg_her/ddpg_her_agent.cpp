@@ -194,6 +194,24 @@ void DdpgHerAgent::finish_episode(int env, double success) {
   if (observer_) observer_(e);
 }
 
+namespace {
+// Parameters that take no gradient while it lives, whatever happens inside.
+class FrozenParameters {
+ public:
+  explicit FrozenParameters(torch::nn::Module& m) : params_(m.parameters()) {
+    for (auto& p : params_) p.requires_grad_(false);
+  }
+  ~FrozenParameters() {
+    for (auto& p : params_) p.requires_grad_(true);
+  }
+  FrozenParameters(const FrozenParameters&) = delete;
+  FrozenParameters& operator=(const FrozenParameters&) = delete;
+
+ private:
+  std::vector<torch::Tensor> params_;
+};
+}  // namespace
+
 std::map<std::string, double> DdpgHerAgent::update() {
   const auto dev = runtime_device();
   const HerBatch b = buffer_->sample(config_.batch_size, config_.replay_strategy, config_.replay_k, *goal_env_);
@@ -210,10 +228,18 @@ std::map<std::string, double> DdpgHerAgent::update() {
   const auto q = critic_->forward(torch::cat({x, action}, 1));
   const auto critic_loss = (q - target).pow(2).mean();
   gradient_step(*critic_opt_, critic_loss, GradientClip{});
-  const auto pi = torch::tanh(actor_->forward(x));
-  const auto q_pi = critic_->forward(torch::cat({x, pi}, 1));
-  const auto actor_loss = -q_pi.mean() + config_.action_l2 * pi.pow(2).mean();
-  gradient_step(*actor_opt_, actor_loss, GradientClip{});
+  torch::Tensor actor_loss;
+  {
+    // The actor's loss reaches the critic's weights too, but their
+    // gradients would be thrown away (the critic's step zeroes them first):
+    // without them the backward pass skips a sixth of the update's matrix
+    // products. The actor's gradient is the same.
+    const FrozenParameters frozen(*critic_);
+    const auto pi = torch::tanh(actor_->forward(x));
+    const auto q_pi = critic_->forward(torch::cat({x, pi}, 1));
+    actor_loss = -q_pi.mean() + config_.action_l2 * pi.pow(2).mean();
+    gradient_step(*actor_opt_, actor_loss, GradientClip{});
+  }
   ++updates_;
   return {{"critic_loss", critic_loss.item<double>()},
           {"actor_loss", actor_loss.item<double>()},

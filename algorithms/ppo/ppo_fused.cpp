@@ -118,6 +118,75 @@ void dense_rows(const float* x, int64_t rows, int64_t in, const float* wt, const
 #endif
   dense_rows_generic(x, rows, in, wt, b, width, y);
 }
+
+// Layers too thin for a BLAS call to pay for itself (the observation's few
+// inputs, a head of a few outputs): their products in plain loops, each
+// inner loop over contiguous memory so that it vectorises. A BLAS call on
+// these shapes was mostly its fixed cost.
+constexpr int64_t kThin = 8;
+bool is_thin(int64_t in, int64_t out) { return in <= kThin || out <= kThin; }
+
+// y [B, out] = b + x [B, in] W^T for a layer of few outputs (W [out, in]):
+// dot products with 8 partial sums.
+void thin_out_forward(const float* x, int64_t B, int64_t in, const float* w, const float* b, int64_t out, float* y) {
+  for (int64_t r = 0; r < B; ++r)
+    for (int64_t o = 0; o < out; ++o) {
+      const float* xr = x + r * in;
+      const float* wo = w + o * in;
+      float part[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      int64_t i = 0;
+      for (; i + 8 <= in; i += 8)
+        for (int k = 0; k < 8; ++k) part[k] += xr[i + k] * wo[i + k];
+      float acc = b[o];
+      for (int k = 0; k < 8; ++k) acc += part[k];
+      for (; i < in; ++i) acc += xr[i] * wo[i];
+      y[r * out + o] = acc;
+    }
+}
+
+// gw [out, in] = d^T a and gb [out] = column sums of d, for d [B, out] and
+// a [B, in], when the layer is thin: accumulated row by row, along
+// whichever of in and out is the wider (scratch holds [in, out] then).
+void thin_weight_grads(const float* d, const float* a, int64_t B, int64_t in, int64_t out, float* gw, float* gb,
+                       std::vector<float>& scratch) {
+  std::fill(gb, gb + out, 0.f);
+  for (int64_t r = 0; r < B; ++r)
+    for (int64_t o = 0; o < out; ++o) gb[o] += d[r * out + o];
+  if (out <= in) {
+    std::fill(gw, gw + out * in, 0.f);
+    for (int64_t r = 0; r < B; ++r)
+      for (int64_t o = 0; o < out; ++o) {
+        const float dro = d[r * out + o];
+        const float* ar = a + r * in;
+        float* g = gw + o * in;
+        for (int64_t i = 0; i < in; ++i) g[i] += dro * ar[i];
+      }
+    return;
+  }
+  scratch.assign(static_cast<size_t>(in * out), 0.f);  // [in, out]
+  for (int64_t r = 0; r < B; ++r)
+    for (int64_t i = 0; i < in; ++i) {
+      const float ari = a[r * in + i];
+      const float* dr = d + r * out;
+      float* g = scratch.data() + i * out;
+      for (int64_t o = 0; o < out; ++o) g[o] += ari * dr[o];
+    }
+  for (int64_t o = 0; o < out; ++o)
+    for (int64_t i = 0; i < in; ++i) gw[o * in + i] = scratch[static_cast<size_t>(i * out + o)];
+}
+
+// dh [B, in] = d [B, out] W [out, in] for a layer of few outputs.
+void thin_out_input_grad(const float* d, const float* w, int64_t B, int64_t in, int64_t out, float* dh) {
+  for (int64_t r = 0; r < B; ++r) {
+    float* h = dh + r * in;
+    std::fill(h, h + in, 0.f);
+    for (int64_t o = 0; o < out; ++o) {
+      const float dro = d[r * out + o];
+      const float* wo = w + o * in;
+      for (int64_t i = 0; i < in; ++i) h[i] += dro * wo[i];
+    }
+  }
+}
 }  // namespace
 
 void FusedPpo::prepare_act() {
@@ -267,7 +336,22 @@ void FusedPpo::forward(Net& net, const torch::Tensor& obs) {
   for (size_t l = 0; l < net.layers.size(); ++l) {
     const bool hidden = l + 1 < net.layers.size();
     torch::Tensor& out = hidden ? net.activations[l] : net.output;
-    torch::addmm_out(out, net.layers[l].bias, x, net.layers[l].weight.t());
+    const torch::Tensor& w = net.layers[l].weight;
+    const int64_t B = x.size(0), in = w.size(1), width = w.size(0);
+    const bool plain = w.is_contiguous() && x.is_contiguous();
+    if (plain && width <= kThin) {
+      thin_out_forward(x.data_ptr<float>(), B, in, w.data_ptr<float>(), net.layers[l].bias.data_ptr<float>(), width,
+                       out.data_ptr<float>());
+    } else if (plain && in <= kThin) {  // the rollout's kernel, with W^T of the current weights
+      net.thin.resize(static_cast<size_t>(in * width));
+      const float* wp = w.data_ptr<float>();
+      for (int64_t o = 0; o < width; ++o)
+        for (int64_t i = 0; i < in; ++i) net.thin[static_cast<size_t>(i * width + o)] = wp[o * in + i];
+      dense_rows(x.data_ptr<float>(), B, in, net.thin.data(), net.layers[l].bias.data_ptr<float>(), width,
+                 out.data_ptr<float>());
+    } else {
+      torch::addmm_out(out, net.layers[l].bias, x, w.t());
+    }
     if (hidden) {
       if (relu_)
         out.relu_();
@@ -284,11 +368,21 @@ void FusedPpo::backward(Net& net, const torch::Tensor& obs) {
     const torch::Tensor& input = l == 0 ? obs : net.activations[l - 1];
     auto& layer = net.layers[l];
     torch::Tensor gw = layer.weight.mutable_grad(), gb = layer.bias.mutable_grad();
-    torch::mm_out(gw, d.t(), input);
-    torch::sum_out(gb, d, {0});
+    const int64_t B = d.size(0), in = layer.weight.size(1), out = layer.weight.size(0);
+    const bool thin = is_thin(in, out) && gw.is_contiguous() && gb.is_contiguous() && input.is_contiguous();
+    if (thin) {
+      thin_weight_grads(d.data_ptr<float>(), input.data_ptr<float>(), B, in, out, gw.data_ptr<float>(),
+                        gb.data_ptr<float>(), net.thin);
+    } else {
+      torch::mm_out(gw, d.t(), input);
+      torch::sum_out(gb, d, {0});
+    }
     if (l == 0) break;
     torch::Tensor& dh = net.d_hidden[l - 1];  // d loss / d activation of layer l-1
-    torch::mm_out(dh, d, layer.weight);
+    if (out <= kThin && layer.weight.is_contiguous())
+      thin_out_input_grad(d.data_ptr<float>(), layer.weight.data_ptr<float>(), B, in, out, dh.data_ptr<float>());
+    else
+      torch::mm_out(dh, d, layer.weight);
     // Through the activation, written in terms of its output.
     float* g = dh.data_ptr<float>();
     const float* a = input.data_ptr<float>();

@@ -75,6 +75,7 @@ class FusedPpo {
     torch::Tensor output, d_output;
     std::vector<std::vector<float>> weight_t;  // [in][out] copies for act()
     std::vector<std::vector<float>> rows;      // act()'s per-layer scratch, [N, width]
+    std::vector<float> thin;                   // the update's transposes and sums of thin layers
   };
   void forward(Net& net, const torch::Tensor& obs);
   void backward(Net& net, const torch::Tensor& obs);  // from net.d_output
