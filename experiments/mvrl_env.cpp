@@ -351,22 +351,29 @@ int bench_pong(const Args& a, const EnvConfig& cfg) {
   const double raw_sps = single("raw"), pre_sps = single("preprocessed");
   const int64_t iters = std::max<int64_t>(1, steps / a.num_envs);
   const torch::Tensor actions = torch::randint(6, {iters, a.num_envs}, torch::kInt64);
-  auto vec_steps_per_s = [&](const EnvConfig& c) {
+  // Owned results (step) or the in-place buffers (step_in_place, the actions as float rows).
+  const torch::Tensor action_rows = actions.to(torch::kFloat32).contiguous();
+  auto vec_steps_per_s = [&](const EnvConfig& c, bool in_place) {
     VecEnv vec([&] { return make_multi_view_env(c); }, a.num_envs, a.threads);
     vec.reset(a.seed);
     const auto t0 = clock::now();
-    for (int64_t t = 0; t < iters; ++t) vec.step(actions[t]);
+    for (int64_t t = 0; t < iters; ++t) {
+      if (in_place)
+        vec.step_in_place(action_rows.data_ptr<float>() + t * a.num_envs);
+      else
+        vec.step(actions[t]);
+    }
     return iters * a.num_envs / seconds_since(t0);
   };
   // The configured views on a Γo base, and the raw frame itself as the one view.
   EnvConfig vcfg = cfg;
   vcfg.options["obs"] = "preprocessed";
-  const double vec_sps = vec_steps_per_s(vcfg);
+  const double vec_sps = vec_steps_per_s(vcfg, false), vec_in_place_sps = vec_steps_per_s(vcfg, true);
   EnvConfig rcfg = cfg;
   rcfg.options["obs"] = "raw";
   rcfg.views = json::array({json{{"type", "identity"}}});
   rcfg.view_names = {"raw"};
-  const double vec_raw_sps = vec_steps_per_s(rcfg);
+  const double vec_raw_sps = vec_steps_per_s(rcfg, false), vec_raw_in_place_sps = vec_steps_per_s(rcfg, true);
   const int64_t views = static_cast<int64_t>(vcfg.view_names.size());
   json line = {
       {"env", "pong"},
@@ -382,12 +389,14 @@ int bench_pong(const Args& a, const EnvConfig& cfg) {
         {"views", views},
         {"steps_per_s", std::round(vec_sps)},
         {"emulated_frames_per_s", std::round(vec_sps * frame_skip)},
-        {"view_frames_64x64_per_s", std::round(vec_sps * views)}}},
+        {"view_frames_64x64_per_s", std::round(vec_sps * views)},
+        {"in_place_steps_per_s", std::round(vec_in_place_sps)}}},
       {"vec_env_raw",
        {{"num_envs", a.num_envs},
         {"threads", a.threads},
         {"steps_per_s", std::round(vec_raw_sps)},
-        {"emulated_frames_per_s", std::round(vec_raw_sps * frame_skip)}}}};
+        {"emulated_frames_per_s", std::round(vec_raw_sps * frame_skip)},
+        {"in_place_steps_per_s", std::round(vec_raw_in_place_sps)}}}};
   std::cout << line.dump() << std::endl;
   return 0;
 }

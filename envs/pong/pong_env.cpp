@@ -24,11 +24,19 @@ PongEnv::PongEnv(const PongOptions& o) : options_(o), game_(o.game) {
 }
 
 Vec PongEnv::observe() {
-  game_.render(frame_.data());
-  if (options_.obs == PongObs::kRaw) return Vec(frame_.begin(), frame_.end());
-  Vec out(static_cast<size_t>(pong::kPreprocessedSize * pong::kPreprocessedSize));
-  pong::preprocess(frame_.data(), out.data());
+  Vec out;
+  observe_into(out);
   return out;
+}
+
+void PongEnv::observe_into(Vec& out) {
+  game_.render(frame_.data());
+  if (options_.obs == PongObs::kRaw) {
+    out.assign(frame_.begin(), frame_.end());
+    return;
+  }
+  out.resize(static_cast<size_t>(pong::kPreprocessedSize * pong::kPreprocessedSize));
+  pong::preprocess(frame_.data(), out.data());
 }
 
 Vec PongEnv::do_reset() {
@@ -40,8 +48,14 @@ Vec PongEnv::do_reset() {
 }
 
 StepResult PongEnv::do_step(const Vec& action) {
-  const int a = static_cast<int>(action[0]);
   StepResult r;
+  do_step_into(action, r);
+  return r;
+}
+
+void PongEnv::do_step_into(const Vec& action, StepResult& r) {
+  const int a = static_cast<int>(action[0]);
+  r.reward = 0.0;
   for (int k = 0; k < options_.frame_skip && !game_.game_over(); ++k) {
     // Sticky actions as in ALE: each frame may repeat the previous frame's action.
     const bool stick = options_.sticky_action_prob > 0 && rng().bernoulli(options_.sticky_action_prob);
@@ -50,12 +64,13 @@ StepResult PongEnv::do_step(const Vec& action) {
     r.reward += game_.step(played, rng());
   }
   r.terminated = game_.game_over();
-  r.obs = observe();
+  observe_into(r.obs);
   const auto& s = game_.state();
-  r.info = {{"frames", static_cast<double>(s.frame)},
-            {"cpu_score", static_cast<double>(s.cpu_score)},
-            {"player_score", static_cast<double>(s.player_score)}};
-  return r;
+  // The same three keys every step: assigning them reuses the map's nodes.
+  if (r.info.size() != 3) r.info.clear();
+  r.info["frames"] = static_cast<double>(s.frame);
+  r.info["cpu_score"] = static_cast<double>(s.cpu_score);
+  r.info["player_score"] = static_cast<double>(s.player_score);
 }
 
 cv::Mat PongEnv::render() const {

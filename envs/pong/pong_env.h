@@ -58,11 +58,13 @@ class PongEnv : public Env {
  protected:
   Vec do_reset() override;
   StepResult do_step(const Vec& action) override;
+  void do_step_into(const Vec& action, StepResult& out) override;
   nlohmann::json save_dynamics() const override;
   void load_dynamics(const nlohmann::json& s) override;
 
  private:
   Vec observe();
+  void observe_into(Vec& out);
 
   PongOptions options_;
   EnvSpec spec_;

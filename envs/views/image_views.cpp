@@ -77,14 +77,13 @@ Space ImageTransformView::bind(const Space& input, const EnvSpec&) {
   return Space::box(shape, lo, hi);
 }
 
-Vec ImageTransformView::observe(const Vec& x, Rng&) {
-  Vec y(x.size());
+void ImageTransformView::observe_into(const Vec& x, Rng&, Vec& y) {
+  y.resize(x.size());
   if (t_ == ImageTransform::Invert) {
     for (size_t k = 0; k < x.size(); ++k) y[k] = low_[k] + high_[k] - x[k];
   } else {
     transform_image(t_, x.data(), y.data(), c_, h_, w_);
   }
-  return y;
 }
 
 }  // namespace mvrl

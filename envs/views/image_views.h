@@ -32,12 +32,12 @@ void transform_image(ImageTransform t, const float* in, float* out, int64_t C, i
 
 // A View applying one transform to an image Box. Invert needs finite bounds
 // and reflects each element within its own bounds.
-class ImageTransformView : public View {
+class ImageTransformView : public InPlaceView {
  public:
   explicit ImageTransformView(ImageTransform t) : t_(t) {}
   std::string type() const override { return "image_" + transform_name(t_); }
   Space bind(const Space& input, const EnvSpec& env) override;
-  Vec observe(const Vec& input, Rng& rng) override;
+  void observe_into(const Vec& input, Rng& rng, Vec& out) override;
   std::unique_ptr<View> clone() const override { return std::make_unique<ImageTransformView>(*this); }
 
  private:

@@ -121,11 +121,13 @@ Space PongPreprocessView::bind(const Space& input, const EnvSpec&) {
   return Space::box(done, 0.0f, 1.0f);
 }
 
-Vec PongPreprocessView::observe(const Vec& x, Rng&) {
-  if (already_preprocessed_) return x;
-  Vec y(static_cast<size_t>(pong::kPreprocessedSize * pong::kPreprocessedSize));
+void PongPreprocessView::observe_into(const Vec& x, Rng&, Vec& y) {
+  if (already_preprocessed_) {
+    y.assign(x.begin(), x.end());
+    return;
+  }
+  y.resize(static_cast<size_t>(pong::kPreprocessedSize * pong::kPreprocessedSize));
   pong::preprocess(x.data(), y.data());
-  return y;
 }
 
 std::unique_ptr<View> make_pong_view(ImageTransform t) {

@@ -37,11 +37,11 @@ std::vector<std::pair<std::string, std::string>> paper_view_types(const std::vec
 
 }  // namespace pong
 
-class PongPreprocessView : public View {
+class PongPreprocessView : public InPlaceView {
  public:
   std::string type() const override { return "pong_preprocess"; }
   Space bind(const Space& input, const EnvSpec& env) override;
-  Vec observe(const Vec& input, Rng& rng) override;
+  void observe_into(const Vec& input, Rng& rng, Vec& out) override;
   std::unique_ptr<View> clone() const override { return std::make_unique<PongPreprocessView>(*this); }
 
  private:
