@@ -168,7 +168,6 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
   torch::Tensor fused_actions, fused_logps, fused_values;
   const Space& action_space = env_->action_space();
   const int64_t A = action_space.is_discrete() ? 1 : action_space.flat_size();
-  std::vector<float> discrete_rows(action_space.is_discrete() ? static_cast<size_t>(N) : 0);
   if (fused_) {
     fused_->prepare_act();
     fused_actions = action_space.is_discrete() ? torch::empty({T, N}, torch::kInt64) : torch::empty({T, N, A}, f32);
@@ -198,15 +197,12 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
                                            : static_cast<void*>(fused_actions.data_ptr<float>() + t * N * A);
       fused_->act_into(x, /*deterministic=*/false, a, fused_logps.data_ptr<float>() + t * N,
                        fused_values.data_ptr<float>() + t * N);
-      const float* rows = static_cast<const float*>(a);
-      if (action_space.is_discrete()) {
-        for (int64_t n = 0; n < N; ++n) discrete_rows[static_cast<size_t>(n)] = static_cast<float>(static_cast<const int64_t*>(a)[n]);
-        rows = discrete_rows.data();
-      }
       // The env's own buffers, no copy: s.obs stays valid through the next
-      // step, which is all obs_ needs.
-      step = &env_->step_in_place(rows);
-      if (observer_) action = fused_actions[t];
+      // step, which is all obs_ needs. Box actions are read as rows where
+      // they lie; the VecEnv converts Discrete ones.
+      if (observer_ || action_space.is_discrete()) action = fused_actions[t];
+      step = action_space.is_discrete() ? &env_->step_in_place(action)
+                                        : &env_->step_in_place(static_cast<const float*>(a));
     } else {
       auto [dist, v] = model_->forward(x, config_.recurrent ? &state_ : nullptr);
       action = dist.sample(), log_prob = dist.log_prob(action), value = v;

@@ -38,6 +38,14 @@ void tanh_in_place(float* x, int64_t n) {
   a = a.tanh();
 }
 
+// A hidden layer's activation, in place (the rollout's and the update's).
+void activate(bool relu, float* y, int64_t n) {
+  if (relu)
+    for (int64_t k = 0; k < n; ++k) y[k] = std::max(y[k], 0.f);
+  else
+    tanh_in_place(y, n);
+}
+
 // y [rows, width] = b + x [rows, in] W^T, with W^T given as [in, width]:
 // the rollout's forward pass for a few envs, matrix-vector work that a BLAS
 // call's overhead would dominate. 16 outputs at a time are accumulated in
@@ -207,12 +215,7 @@ void FusedPpo::forward_rows(Net& net, const float* x, int64_t rows, float* out) 
     if (hidden) net.rows[l].resize(static_cast<size_t>(rows * width));
     float* y = hidden ? net.rows[l].data() : out;
     dense_rows(x, rows, in, net.weight_t[l].data(), net.layers[l].bias.data_ptr<float>(), width, y);
-    if (hidden) {
-      if (relu_)
-        for (int64_t k = 0; k < rows * width; ++k) y[k] = std::max(y[k], 0.f);
-      else
-        tanh_in_place(y, rows * width);
-    }
+    if (hidden) activate(relu_, y, rows * width);
     x = y;
   }
 }
@@ -236,9 +239,9 @@ void FusedPpo::act_into(const torch::Tensor& obs_in, bool deterministic, void* a
               actor_.layers[0].weight.size(1));
   // One uniform per row (inverse-CDF sampling) or one normal per dimension:
   // the numbers torch::rand / torch::randn of that shape would draw.
-  const std::vector<int64_t> noise_shape = discrete_ ? std::vector<int64_t>{N} : std::vector<int64_t>{N, A};
   if (!deterministic) {
-    if (!noise_.defined() || noise_.sizes() != c10::IntArrayRef(noise_shape)) noise_ = torch::empty(noise_shape);
+    const bool sized = noise_.defined() && noise_.size(0) == N && (discrete_ || noise_.size(1) == A);
+    if (!sized) noise_ = discrete_ ? torch::empty({N}) : torch::empty({N, A});
     if (discrete_)
       noise_.uniform_();
     else
@@ -352,12 +355,7 @@ void FusedPpo::forward(Net& net, const torch::Tensor& obs) {
     } else {
       torch::addmm_out(out, net.layers[l].bias, x, w.t());
     }
-    if (hidden) {
-      if (relu_)
-        out.relu_();
-      else
-        tanh_in_place(out.data_ptr<float>(), out.numel());
-    }
+    if (hidden) activate(relu_, out.data_ptr<float>(), out.numel());
     x = out;
   }
 }
