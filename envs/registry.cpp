@@ -74,6 +74,8 @@ Registry<EnvFactory>& registry() {
          const auto b = o.numbers("ball", {});
          if (!b.empty() && b.size() != 2) o.fail("ball", "expected the ball's world (x, y)");
          if (b.size() == 2) r.ball = std::array<double, 2>{b[0], b[1]};
+         r.solver_iterations =
+             static_cast<int>(o.integer("solver_iterations", r.solver_iterations, Range::closed(1, 10000)));
          return std::make_unique<Racecar>(r);
        }},
   });

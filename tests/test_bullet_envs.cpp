@@ -309,6 +309,22 @@ TEST_CASE("racecar: deterministic under a seed, save/restore, registry options",
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::make_env("racecar", mvrl::json{{"ball", {1.0}}}), "ball");
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::make_env("hopper", mvrl::json{{"init_joints", {0.0, 0.0}}}), "init_joints");
   REQUIRE(mvrl::make_env("hopper")->spec().max_episode_steps == 1000);
+
+  // The solver option reaches the world: upstream's 50 sweeps by default, fewer change the trajectory.
+  RacecarOptions fifty, five;
+  fifty.solver_iterations = 50;
+  five.solver_iterations = 5;
+  Racecar explicit_fifty(fifty), few(five);
+  REQUIRE(run(explicit_fifty, 9) == run(b, 9));
+  REQUIRE(run(few, 9) != run(b, 9));
+  // Each step reports the sweeps Bullet ran per physics step (at most the option's count, and some).
+  const double sweeps_fifty = explicit_fifty.step(Vec{0.5f, 0}).info.at("solver_sweeps");
+  const double sweeps_five = few.step(Vec{0.5f, 0}).info.at("solver_sweeps");
+  REQUIRE(sweeps_five >= 1);
+  REQUIRE(sweeps_five <= 5 + 2);
+  REQUIRE(sweeps_fifty > sweeps_five);
+  REQUIRE(sweeps_fifty <= 50 + 2);
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::make_env("racecar", mvrl::json{{"solver_iterations", 0}}), "solver_iterations");
 }
 
 // ---------------------------------------------------------------------------

@@ -482,6 +482,23 @@ double peak_rss_mib() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
+// The machine's float matrix-product rate now, under the benchmark's own
+// thread settings: the yardstick for the model's GFLOP/s, since this shared
+// machine's speed changes by more than 1.5x between hours.
+double sgemm_gflop_per_s(int64_t n) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor a = torch::randn({n, n}), b = torch::randn({n, n});
+  torch::Tensor c = torch::mm(a, b);  // warm-up: the pool's threads, the pages
+  double best = 0;
+  for (int rep = 0; rep < 5; ++rep) {
+    const auto t = std::chrono::steady_clock::now();
+    for (int k = 0; k < 4; ++k) torch::mm_out(c, a, b);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    best = std::max(best, 4 * 2.0 * static_cast<double>(n * n * n) / s / 1e9);
+  }
+  return best;
+}
+
 // Data-parallel (data_parallel_group() set): each rank steps on its shard of
 // every minibatch (learner.batch / world sequences of its own) and the times
 // are the slowest rank's; rank 0 writes benchmark.json.
@@ -512,6 +529,7 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   const double rec_flop = 2 * 3 * frames * (enc + dec) + frames * enc;
   std::vector<double> pred_s, rec_s;
   const double rss_before = peak_rss_mib();
+  const double sgemm_before = sgemm_gflop_per_s(1024);
   for (int64_t i = 0; i < x.benchmark_minibatches + 1; ++i) {  // the first of each is a warm-up
     const auto batch = to_batch(loader.sample(static_cast<int>(shard), static_cast<int>(x.learner.length), rng));
     if (group) group->barrier("the benchmark's start");
@@ -536,6 +554,9 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
     return s / static_cast<double>(v.size());
   };
   const double p = mean(pred_s), r = mean(rec_s);
+  // Again after the minibatches: the two brackets show whether the machine's speed moved meanwhile.
+  const double sgemm_after = sgemm_gflop_per_s(1024);
+  const double sgemm = 0.5 * (sgemm_before + sgemm_after);
   const json result = {{"pair", "original-" + partner},
                        {"threads", x.threads},
                        {"device", x.device},
@@ -557,6 +578,10 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
                        {"reconstruction_minibatch_s", r},
                        {"prediction_gflop_per_s", pred_flop / 1e9 / p},
                        {"reconstruction_gflop_per_s", rec_flop / 1e9 / r},
+                       {"sgemm_1024_gflop_per_s_before", sgemm_before},
+                       {"sgemm_1024_gflop_per_s_after", sgemm_after},
+                       {"prediction_share_of_sgemm", pred_flop / 1e9 / p / sgemm},
+                       {"reconstruction_share_of_sgemm", rec_flop / 1e9 / r / sgemm},
                        {"iteration_s_estimate", x.learner.prediction_minibatches * p + x.learner.reconstruction_minibatches * r},
                        {"peak_rss_mib", peak_rss_mib()},
                        {"peak_rss_mib_before_training", rss_before},

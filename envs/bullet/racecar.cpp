@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 
@@ -27,7 +28,7 @@ constexpr double kDrawHalfWidth = 0.1;
 struct Racecar::Impl {
   // Rebuilt on every reset, as racecarGymEnv's resetSimulation rebuilds the
   // whole scene: no broadphase, manifold or solver history carries over.
-  std::unique_ptr<RacecarWorld> sim = std::make_unique<RacecarWorld>(0.0, 6.0);
+  std::unique_ptr<RacecarWorld> sim;
   int counter = 0;
 
   Vec observe() const {
@@ -39,6 +40,10 @@ struct Racecar::Impl {
 Racecar::Racecar(const RacecarOptions& options) : impl_(std::make_unique<Impl>()), options_(options) {
   if (options.ball && (!std::isfinite((*options.ball)[0]) || !std::isfinite((*options.ball)[1])))
     throw std::invalid_argument("racecar: ball position must be finite");
+  if (options.solver_iterations < 1)
+    throw std::invalid_argument("racecar: solver_iterations must be at least 1, got " +
+                                std::to_string(options.solver_iterations));
+  impl_->sim = std::make_unique<RacecarWorld>(0.0, 6.0, options.solver_iterations);
   spec_.id = options.discrete ? "racecar-discrete" : "racecar";
   spec_.observation_space = Space::box({2}, -1000.0f, 1000.0f);
   spec_.action_space = options.discrete ? Space::discrete(9) : Space::box({2}, -1.0f, 1.0f);
@@ -64,7 +69,7 @@ Vec Racecar::do_reset() {
     x = dist * std::sin(ang);
     y = dist * std::cos(ang);
   }
-  m.sim = std::make_unique<RacecarWorld>(x, y);
+  m.sim = std::make_unique<RacecarWorld>(x, y, options_.solver_iterations);
   for (int i = 0; i < kSettleSteps; ++i) m.sim->step();
   m.counter = 0;
   return m.observe();
@@ -82,8 +87,11 @@ StepResult Racecar::do_step(const Vec& a) {
     steering = a[1];
   }
   m.sim->apply_action(speed, steering);
+  const int64_t sweeps_before = m.sim->solver_sweeps();
+  int physics_steps = 0;
   for (int i = 0; i < kActionRepeat; ++i) {
     m.sim->step();
+    ++physics_steps;
     if (m.counter > kSubstepLimit) break;
     ++m.counter;
   }
@@ -95,7 +103,10 @@ StepResult Racecar::do_step(const Vec& a) {
   r.reward = std::isfinite(d) ? -d : kNoPointsReward;
   // The substep counter is upstream's only end of an episode; it reports done.
   r.terminated = m.counter > kSubstepLimit;
-  r.info = {{"distance", d}};
+  // solver_sweeps: the constraint solver's sweeps per physics step (at most
+  // solver_iterations; where the time goes, docs/benchmarks.md).
+  r.info = {{"distance", d},
+            {"solver_sweeps", static_cast<double>(m.sim->solver_sweeps() - sweeps_before) / physics_steps}};
   return r;
 }
 

@@ -22,6 +22,10 @@ struct RacecarOptions {
   int64_t max_episode_steps = 1000;
   // Place the ball here (world x, y) instead of at a random distance and angle.
   std::optional<std::array<double, 2>> ball;
+  // Gauss-Seidel sweeps of the constraint solver per physics step: 50 is
+  // pybullet's default and upstream's; fewer are cheaper and depart from
+  // upstream's trajectories (docs/benchmarks.md, RACECAR's solver).
+  int solver_iterations = 50;
 };
 
 class Racecar : public Env {

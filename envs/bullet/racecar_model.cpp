@@ -194,9 +194,10 @@ void insert(World& world, btMultiBodyLinkCollider* col, const btVector3& com) {
 
 }  // namespace
 
-RacecarWorld::RacecarWorld(double ball_x, double ball_y)
+RacecarWorld::RacecarWorld(double ball_x, double ball_y, int solver_iterations)
     // racecarGymEnv never sets deterministicOverlappingPairs.
-    : world_(-kGravity, kSolverIterations, /*deterministic_pairs=*/false) {
+    : world_(-kGravity, solver_iterations, /*deterministic_pairs=*/false) {
+  world_.world().getSolverInfo().m_reportSolverAnalytics = 1;  // counts only; the dynamics are unchanged
   // stadium.sdf's plane: no friction given (Bullet's 0.5), the importer's margin.
   world_.add_ground_plane(kDefaultFriction, 0.0, kMargin, btBroadphaseProxy::StaticFilter,
                           btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
@@ -300,7 +301,13 @@ void RacecarWorld::apply_action(double speed, double steering) {
   }
 }
 
-void RacecarWorld::step() { world_.world().stepSimulation(btScalar(kTimeStep), 0, btScalar(kTimeStep)); }
+void RacecarWorld::step() {
+  world_.world().stepSimulation(btScalar(kTimeStep), 0, btScalar(kTimeStep));
+  // What the solver did on this step (its residual threshold ends the sweeps early).
+  btAlignedObjectArray<btSolverAnalyticsData> islands;
+  world_.world().getAnalyticsData(islands);
+  for (int i = 0; i < islands.size(); ++i) sweeps_ += std::max(0, islands[i].m_numIterationsUsed);
+}
 
 btTransform RacecarWorld::chassis_pose() const {
   return btTransform(car_->getWorldToBaseRot().inverse(), car_->getBasePos());

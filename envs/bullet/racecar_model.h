@@ -17,7 +17,6 @@ class RacecarWorld {
  public:
   static constexpr double kGravity = 10.0;
   static constexpr double kTimeStep = 0.01;
-  static constexpr int kSolverIterations = 50;
   // racecar.py
   static constexpr double kSpeedMultiplier = 20.0;  // ring rad/s per unit speed action
   static constexpr double kDriveForce = 20.0;       // N·m on each differential ring
@@ -34,7 +33,8 @@ class RacecarWorld {
   };
 
   // The car spawns with its link origin at (0, 0, 0.2), facing +x; the ball at (x, y, 1).
-  RacecarWorld(double ball_x, double ball_y);
+  // The constraint solver runs solver_iterations Gauss-Seidel sweeps per physics step.
+  RacecarWorld(double ball_x, double ball_y, int solver_iterations);
   RacecarWorld(const RacecarWorld&) = delete;
   RacecarWorld& operator=(const RacecarWorld&) = delete;
 
@@ -42,6 +42,8 @@ class RacecarWorld {
   // steering hinges to steering * 0.5 rad (position control).
   void apply_action(double speed, double steering);
   void step();  // one stepSimulation of 0.01 s
+  // Gauss-Seidel sweeps the solver ran so far, summed over the steps and the islands.
+  int64_t solver_sweeps() const { return sweeps_; }
 
   btMultiBody& car() { return *car_; }
   const btMultiBody& car() const { return *car_; }
@@ -65,6 +67,7 @@ class RacecarWorld {
   btMultiBodyLinkCollider* chassis_collider_ = nullptr;
   btMultiBodyLinkCollider* ball_collider_ = nullptr;
   btMultiBodyJointMotor* motors_[kNumLinks] = {};  // one per revolute joint, null for fixed ones
+  int64_t sweeps_ = 0;
 };
 
 }  // namespace mvrl::bullet
