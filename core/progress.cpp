@@ -7,6 +7,10 @@
 
 namespace mvrl {
 
+namespace {
+thread_local Progress* active_progress = nullptr;
+}
+
 Progress::Progress(std::string label, int64_t total, std::string unit, int64_t start)
     : label_(std::move(label)),
       unit_(std::move(unit)),
@@ -14,10 +18,20 @@ Progress::Progress(std::string label, int64_t total, std::string unit, int64_t s
       start_done_(start),
       tty_(::isatty(STDERR_FILENO) != 0),
       start_(std::chrono::steady_clock::now()),
-      last_(start_ - std::chrono::hours(1)) {}
+      last_(start_ - std::chrono::hours(1)),
+      last_done_(start),
+      outer_(active_progress) {
+  active_progress = this;
+}
 
 Progress::~Progress() {
+  if (active_progress == this) active_progress = outer_;
   if (!finished_ && tty_ && last_done_ > 0) std::fputc('\n', stderr);
+}
+
+void Progress::report_activity(const std::string& what) {
+  if (active_progress != nullptr && !active_progress->finished_)
+    active_progress->update(active_progress->last_done_, what);
 }
 
 std::string Progress::format_duration(double s) {

@@ -23,6 +23,13 @@ class Progress {
 
   static std::string format_duration(double seconds);  // "1:02:03", "4:05"
 
+  // Long work inside one unit of progress (MV-PT's random rollouts and model
+  // pretraining before its first interaction is counted, say): shown on the
+  // line of the Progress active on this thread (the innermost alive), with
+  // the same throttle as update(), so the line moves between evaluations.
+  // Nothing happens when no Progress is active.
+  static void report_activity(const std::string& what);
+
  private:
   void print(int64_t done, const std::string& extra, bool final);
 
@@ -32,6 +39,7 @@ class Progress {
   bool finished_ = false;
   std::chrono::steady_clock::time_point start_, last_;
   int64_t last_done_ = 0;
+  Progress* outer_ = nullptr;  // the Progress active before this one
 };
 
 }  // namespace mvrl

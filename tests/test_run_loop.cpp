@@ -3,7 +3,10 @@
 // generator, the job's state or the scalars position shows up in the log.
 #include <catch2/catch.hpp>
 
+#include <unistd.h>
+
 #include <fstream>
+#include <iterator>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -13,6 +16,7 @@
 #include "core/checkpoint.h"
 #include "core/errors.h"
 #include "core/resume.h"
+#include "core/progress.h"
 #include "core/run_loop.h"
 #include "core/scalars.h"
 #include "core/signals.h"
@@ -186,4 +190,56 @@ TEST_CASE("run loop: a corrupt newest checkpoint falls back to the older one and
   REQUIRE(resumed.builds == 2);
   REQUIRE(resumed.result.resumed_from == 6);
   REQUIRE(rows(b) == reference);
+}
+
+namespace {
+
+// What `body` writes to stderr (the Progress lines), through a temporary file.
+template <typename F>
+std::string captured_stderr(F body) {
+  const std::string path = mvrl_test::temp_dir("progress_capture") + "/stderr.txt";
+  std::fflush(stderr);
+  const int saved = ::dup(STDERR_FILENO);
+  FILE* f = std::fopen(path.c_str(), "w");
+  REQUIRE(f != nullptr);
+  ::dup2(::fileno(f), STDERR_FILENO);
+  body();
+  std::fflush(stderr);
+  ::dup2(saved, STDERR_FILENO);
+  ::close(saved);
+  std::fclose(f);
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+TEST_CASE("progress: long work inside one unit shows on the innermost active line, and nowhere without one", "[run_loop]") {
+  const std::string out = captured_stderr([] {
+    Progress::report_activity("before any line");
+    {
+      Progress outer("outer job", 100, "steps", 40);
+      {
+        Progress inner("inner job", 10);
+        Progress::report_activity("model fit 3/100");
+      }
+      Progress::report_activity("random rollouts 7/20");
+      outer.finish("stopped", /*complete=*/false);
+      Progress::report_activity("after the finish");
+    }
+    Progress::report_activity("after every line");
+  });
+  INFO(out);
+  REQUIRE(out.find("before any line") == std::string::npos);
+  REQUIRE(out.find("inner job") != std::string::npos);
+  REQUIRE(out.find("model fit 3/100") != std::string::npos);
+  REQUIRE(out.find("inner job") < out.find("model fit 3/100"));
+  // Back to the outer line once the inner one is gone, at the resumed run's position.
+  REQUIRE(out.find("outer job  40.0% 40/100 steps") != std::string::npos);
+  REQUIRE(out.find("random rollouts 7/20") != std::string::npos);
+  // A stopped run's last line says where it stopped, not the total.
+  REQUIRE(out.find("40/100 steps") != std::string::npos);
+  REQUIRE(out.find("100/100") == std::string::npos);
+  REQUIRE(out.find("after the finish") == std::string::npos);
+  REQUIRE(out.find("after every line") == std::string::npos);
 }

@@ -4,6 +4,7 @@
 
 #include "algorithms/gradient_step.h"
 #include "algorithms/policy_export.h"
+#include "core/progress.h"
 #include "models/mlp_vae.h"
 
 
@@ -218,6 +219,7 @@ ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
     return out;
   };
   for (int64_t i = 0; i < iterations; ++i) {
+    Progress::report_activity("model fit " + std::to_string(i) + "/" + std::to_string(iterations));
     for (const auto& [k, v] : learner_->iteration(source)) mean[k] += v / static_cast<double>(iterations);
     const CorrespondenceStats c = correspond(buffer, options_.correspondence_updates);
     if (c.updates > 0) mean["L_c"] += c.loss / static_cast<double>(iterations);

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "algorithms/policy.h"
+#include "core/progress.h"
 
 namespace mvrl {
 
@@ -16,6 +17,7 @@ int64_t gather_random_rollouts(const EnvConfig& env, int64_t policy_episodes, in
   const int64_t episodes = std::max(policy_episodes, other_episodes);
   int64_t done = 0, steps = 0;
   while (done < episodes) {
+    Progress::report_activity("random rollouts " + std::to_string(done) + "/" + std::to_string(episodes));
     const torch::Tensor a = policy.act(obs, false);
     VecStep s = vec.step(a);
     ++steps;
