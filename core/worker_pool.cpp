@@ -16,6 +16,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "core/progress.h"
 #include "core/signals.h"
 
 extern char** environ;
@@ -134,6 +135,19 @@ std::vector<WorkerOutcome> run_workers(const std::vector<WorkerTask>& tasks, int
   return out;
 }
 
+double jobs_eta_seconds(const std::vector<double>& finished_seconds, const std::vector<double>& running_elapsed,
+                        size_t queued, int parallel) {
+  if (finished_seconds.empty()) return -1;
+  double mean = 0;
+  for (double d : finished_seconds) mean += d / static_cast<double>(finished_seconds.size());
+  // When each slot is next free; the queued runs take the earliest one.
+  std::vector<double> slots;
+  for (double e : running_elapsed) slots.push_back(std::max(0.0, mean - e));
+  while (slots.size() < static_cast<size_t>(std::max(1, parallel))) slots.push_back(0.0);
+  for (size_t q = 0; q < queued; ++q) *std::min_element(slots.begin(), slots.end()) += mean;
+  return *std::max_element(slots.begin(), slots.end());
+}
+
 int run_experiment_jobs(const std::vector<WorkerTask>& tasks, int jobs, int threads_per_job, const std::string& root) {
   if (tasks.empty()) return 0;
   const unsigned cores = std::thread::hardware_concurrency();
@@ -144,12 +158,17 @@ int run_experiment_jobs(const std::vector<WorkerTask>& tasks, int jobs, int thre
                  std::max(1u, cores / static_cast<unsigned>(parallel)));
   std::fprintf(stderr, "%zu run(s), %d at a time; each run's output is in its worker.log\n", tasks.size(), parallel);
   size_t done = 0;
+  using clock = std::chrono::steady_clock;
+  std::vector<clock::time_point> started_at(tasks.size());
+  std::vector<double> finished_seconds;  // of the runs that finished their work (this session)
   WorkerEvents events;
   events.started = [&](size_t i) {
+    started_at[i] = clock::now();
     std::fprintf(stderr, "[jobs] started %s (%s)\n", tasks[i].label.c_str(), tasks[i].log_file.c_str());
   };
   events.finished = [&](size_t i, const WorkerOutcome& o) {
     ++done;
+    if (o.ok()) finished_seconds.push_back(std::chrono::duration<double>(clock::now() - started_at[i]).count());
     std::string what = o.describe();
     if (o.exit_code == 130) what = "stopped, checkpoint written";
     else if (o.signal == SIGTERM && stop_requested()) what = "stopped while starting (nothing to keep)";
@@ -157,8 +176,17 @@ int run_experiment_jobs(const std::vector<WorkerTask>& tasks, int jobs, int thre
     std::fprintf(stderr, "[jobs %zu/%zu] %s: %s\n", done, tasks.size(), tasks[i].label.c_str(), what.c_str());
   };
   events.poll = [&](const std::vector<size_t>& running) {
-    for (size_t i : running)
+    std::vector<double> elapsed;
+    for (size_t i : running) {
+      elapsed.push_back(std::chrono::duration<double>(clock::now() - started_at[i]).count());
       std::fprintf(stderr, "[jobs] %s: %s\n", tasks[i].label.c_str(), last_line_of(tasks[i].log_file).c_str());
+    }
+    // A resumed experiment counts only what is left: the runs of this session.
+    const double eta = jobs_eta_seconds(finished_seconds, elapsed, tasks.size() - done - running.size(), parallel);
+    std::fprintf(stderr, "[jobs %zu/%zu done] the experiment's ETA %s\n", done, tasks.size(),
+                 eta < 0 ? "? (no run finished yet; each run's own ETA is on its line)"
+                         : (Progress::format_duration(eta) + " (from the mean of " +
+                            std::to_string(finished_seconds.size()) + " finished run(s))").c_str());
   };
   const std::vector<WorkerOutcome> outcomes = run_workers(tasks, jobs, events);
   int stopped = 0, broken = 0;

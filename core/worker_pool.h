@@ -48,6 +48,13 @@ std::vector<WorkerOutcome> run_workers(const std::vector<WorkerTask>& tasks, int
 // failed; the last two say how to continue (--resume `root` --jobs N).
 int run_experiment_jobs(const std::vector<WorkerTask>& tasks, int jobs, int threads_per_job, const std::string& root);
 
+// The wall time an experiment's --jobs has left: every queued run takes the
+// finished runs' mean duration, each running one what that mean leaves of it
+// (at least nothing), and runs start as slots of `parallel` free up.
+// Negative when no run has finished yet (nothing to estimate from).
+double jobs_eta_seconds(const std::vector<double>& finished_seconds, const std::vector<double>& running_elapsed,
+                        size_t queued, int parallel);
+
 // For a child of run_workers: SIGTERM (a clean stop, with the stop handler
 // installed) when the parent dies, and a stop request now if it already has.
 void stop_with_parent();

@@ -182,3 +182,16 @@ TEST_CASE("parallel runs: --jobs is refused where it is not supported, --worker 
   CHECK(shell(bin("mvrl_policy_learning") + " " + cfg + " --worker ppo:0 2> " + dir + "/c.log") == 2);
   CHECK(last_line_of(dir + "/c.log").find("--worker is internal") != std::string::npos);
 }
+
+TEST_CASE("parallel runs: the experiment's ETA counts queued runs in waves and what running ones have left", "[jobs]") {
+  // Nothing finished: no estimate.
+  REQUIRE(jobs_eta_seconds({}, {10.0}, 3, 2) < 0);
+  // Runs of 100 s, 2 at a time: two running for 30 and 80 s, three queued.
+  // Slots free at 70 and 20; the queued take 20 -> 120, 70 -> 170, 120 -> 220.
+  REQUIRE(jobs_eta_seconds({100.0}, {30.0, 80.0}, 3, 2) == Approx(220.0));
+  // The mean of the finished runs; a running run past the mean has nothing left.
+  REQUIRE(jobs_eta_seconds({90.0, 110.0}, {150.0}, 0, 2) == Approx(0.0));
+  REQUIRE(jobs_eta_seconds({90.0, 110.0}, {150.0}, 1, 2) == Approx(100.0));
+  // One slot: everything queued in series after the running one.
+  REQUIRE(jobs_eta_seconds({60.0}, {20.0}, 2, 1) == Approx(160.0));
+}
