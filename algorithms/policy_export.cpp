@@ -57,6 +57,30 @@ std::string PolicyScript::mlp(const std::string& name, MlpImpl& mlp, const std::
 
 void PolicyScript::returns(const std::string& expression) { result_ = expression; }
 
+std::string PolicyScript::normalized(const std::string& name, const ObsNormalizerImpl& norm, const std::string& x) {
+  // As ObsNormalizerImpl::normalize, with the scale computed the same way.
+  const std::string mean = tensor(name + "_mean", norm.mean.to(torch::kFloat32));
+  const std::string scale = tensor(name + "_scale", torch::sqrt(norm.var + norm.options.epsilon()).to(torch::kFloat32));
+  const std::string clip = script_number(norm.options.clip());
+  return let("x", "torch.clamp((" + x + " - " + mean + ") / " + scale + ", -" + clip + ", " + clip + ")");
+}
+
+std::string PolicyScript::adapted(const ObservationAdapter& adapter, const std::vector<std::string>& views) {
+  switch (adapter.kind) {
+    case ObservationAdapter::Kind::SingleView:
+      return let("x", views.at(static_cast<size_t>(adapter.view)));
+    case ObservationAdapter::Kind::Concat: {
+      std::string parts;
+      for (size_t j = 0; j < views.size(); ++j) parts += (j ? ", " : "") + views[j];
+      if (adapter.indicator) parts += ", present.float()";
+      return let("x", "torch.cat([" + parts + "], 1)");
+    }
+    case ObservationAdapter::Kind::Custom:
+      break;
+  }
+  throw std::invalid_argument("a policy on a learned representation cannot be exported without it");
+}
+
 std::string PolicyScript::source() const {
   std::ostringstream s;
   s << "def forward(self, views: List[Tensor], present: Tensor) -> Tensor:\n";

@@ -17,8 +17,10 @@
 
 #include <torch/script.h>
 
+#include "algorithms/obs_adapter.h"
 #include "algorithms/policy.h"
 #include "models/mlp.h"
+#include "models/normalizer.h"
 
 namespace mvrl {
 
@@ -37,6 +39,12 @@ class PolicyScript {
   std::string linear(const std::string& name, torch::nn::LinearImpl& layer, const std::string& x);
   // forward returns `expression`.
   void returns(const std::string& expression);
+  // What `adapter` makes of the views (ObservationAdapter::encode), each view
+  // j given as the expression views[j] (flat float [n, d_j]). Custom
+  // adapters (a learned representation) are not scriptable here.
+  std::string adapted(const ObservationAdapter& adapter, const std::vector<std::string>& views);
+  // ObsNormalizerImpl::normalize of `x` (buffers <name>_mean, <name>_scale).
+  std::string normalized(const std::string& name, const ObsNormalizerImpl& norm, const std::string& x);
 
   // For a policy on a learned representation (MV-PT's PPO reads the
   // latent): the method that owns it writes the representation here first,

@@ -81,3 +81,16 @@ TEST_CASE("export: a policy that cannot be written says so", "[export]") {
   PolicyScript script({Space::box({4}, -1.0f, 1.0f)}, Space::discrete(2));
   REQUIRE_THROWS_WITH(random.to_script(script), Catch::Contains("cannot be exported to TorchScript yet"));
 }
+
+TEST_CASE("export: DDPG+HER's actor acts as the trained one, bit for bit, per view and on both views", "[export][ddpg_her]") {
+  // Parking: each view [observation part, achieved goal, desired goal]; the
+  // script splits the goal off, normalises both, and scales tanh to the bounds.
+  const std::string dir = mvrl_test::temp_dir("export_ddpg");
+  const std::string ddpg = train("parking_ddpg.json", R"(["ddpg-her"])", 600, dir);
+  const std::string mvmf_dir = mvrl_test::temp_dir("export_mvmf_ddpg");
+  const std::string mvmf = train("parking_mvmf.json", R"(["mv-mf-ddpg-her"])", 600, mvmf_dir);
+  for (int view : {0, 1}) {
+    check_round_trip(ddpg, "ddpg-her", view, dir + "/ddpg.pt");
+    check_round_trip(mvmf, "mv-mf-ddpg-her", view, mvmf_dir + "/mvmf_ddpg.pt");
+  }
+}

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "algorithms/gradient_step.h"
+#include "algorithms/policy_export.h"
 #include "algorithms/rl_math.h"
 #include "core/device.h"
 #include "envs/registry.h"
@@ -45,6 +46,32 @@ torch::Tensor DdpgHerPolicy::act(const VecObs& obs, bool deterministic) {
   torch::NoGradGuard no_grad;
   const GoalObs g = split_goal_obs(obs, agent_.adapter_, agent_.goal_dim_);
   return agent_.to_env_actions(agent_.actions(g.obs, g.desired, !deterministic)).to(torch::kCPU);
+}
+
+void DdpgHerPolicy::to_script(PolicyScript& s) {
+  DdpgHerAgent& a = agent_;
+  if (a.adapter_.kind == ObservationAdapter::Kind::Custom)
+    throw std::invalid_argument("DDPG+HER on a learned representation (mv-pt-ddpg-her) cannot be exported to TorchScript yet");
+  const int64_t G = a.goal_dim_;
+  // split_goal_obs: each view is [observation part, achieved, desired]; the
+  // desired goal is the mean over the views present, summed in view order.
+  std::vector<std::string> parts;
+  std::string desired = s.let("g", "torch.zeros([n, " + std::to_string(G) + "])");
+  for (size_t j = 0; j < s.view_spaces().size(); ++j) {
+    const int64_t d = s.view_spaces()[j].flat_size() - 2 * G;
+    const std::string v = s.let("v", "views[" + std::to_string(j) + "].reshape(n, -1)");
+    parts.push_back(v + "[:, 0:" + std::to_string(d) + "]");
+    desired = s.let("g", desired + " + present[:, " + std::to_string(j) + ":" + std::to_string(j + 1) + "].float() * " +
+                             v + "[:, " + std::to_string(d + G) + ":" + std::to_string(d + 2 * G) + "]");
+  }
+  desired = s.let("g", desired + " / torch.clamp(present.float().sum(1, keepdim=True), min=1.0)");
+  const std::string c = script_number(a.config_.clip_obs);
+  auto clipped = [&](const std::string& x) { return s.let("x", "torch.clamp(" + x + ", -" + c + ", " + c + ")"); };
+  const std::string obs_in = s.normalized("obs", *a.obs_norm_, clipped(s.adapted(a.adapter_, parts)));
+  const std::string goal_in = s.normalized("goal", *a.goal_norm_, clipped(desired));
+  const std::string u = s.let("u", "torch.tanh(" + s.mlp("actor", *a.actor_, "torch.cat([" + obs_in + ", " + goal_in + "], 1)") + ")");
+  const std::string low = s.tensor("action_low", a.action_low_), high = s.tensor("action_high", a.action_high_);
+  s.returns(low + " + (" + u + " + 1.0) * 0.5 * (" + high + " - " + low + ")");  // to_env_actions
 }
 
 DdpgHerAgent::DdpgHerAgent(const DdpgHerConfig& c, ObservationAdapter adapter, std::shared_ptr<const Env> goal_env,

@@ -60,6 +60,7 @@ class DdpgHerPolicy : public Policy {
   explicit DdpgHerPolicy(DdpgHerAgent& agent) : agent_(agent) {}
   // deterministic: the actor's action; otherwise with the training exploration.
   torch::Tensor act(const VecObs& obs, bool deterministic) override;
+  void to_script(PolicyScript& script) override;  // the deterministic actor
 
  private:
   DdpgHerAgent& agent_;

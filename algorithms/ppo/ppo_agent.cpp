@@ -439,32 +439,17 @@ void PpoPolicy::to_script(PolicyScript& s) {
   const ObservationAdapter& adapter = agent_.adapter_;
   if (agent_.config_.recurrent) throw std::invalid_argument("a recurrent PPO policy cannot be exported to TorchScript yet");
   std::string x;
-  switch (adapter.kind) {
-    case ObservationAdapter::Kind::SingleView:
-      x = s.let("x", "views[" + std::to_string(adapter.view) + "].reshape(n, -1).float()");
-      break;
-    case ObservationAdapter::Kind::Concat: {
-      std::string parts;
-      for (size_t j = 0; j < adapter.view_dims.size(); ++j)
-        parts += (j ? ", " : "") + std::string("views[") + std::to_string(j) + "].reshape(n, -1).float()";
-      if (adapter.indicator) parts += ", present.float()";
-      x = s.let("x", "torch.cat([" + parts + "], 1)");
-      break;
-    }
-    case ObservationAdapter::Kind::Custom:
-      if (!s.representation)
-        throw std::invalid_argument("a PPO policy on a learned representation cannot be exported without it");
-      x = s.representation(s);
-      break;
+  if (adapter.kind == ObservationAdapter::Kind::Custom) {
+    if (!s.representation)
+      throw std::invalid_argument("a PPO policy on a learned representation cannot be exported without it");
+    x = s.representation(s);
+  } else {
+    std::vector<std::string> views;
+    for (size_t j = 0; j < adapter.view_dims.size(); ++j)
+      views.push_back("views[" + std::to_string(j) + "].reshape(n, -1).float()");
+    x = s.adapted(adapter, views);
   }
-  if (agent_.config_.normalize_observations) {
-    const ObsNormalizerImpl& norm = *agent_.normalizer_;
-    // As ObsNormalizerImpl::normalize, with the scale computed the same way.
-    const std::string mean = s.tensor("obs_mean", norm.mean.to(torch::kFloat32));
-    const std::string scale = s.tensor("obs_scale", torch::sqrt(norm.var + norm.options.epsilon()).to(torch::kFloat32));
-    const std::string clip = script_number(norm.options.clip());
-    x = s.let("x", "torch.clamp((" + x + " - " + mean + ") / " + scale + ", -" + clip + ", " + clip + ")");
-  }
+  if (agent_.config_.normalize_observations) x = s.normalized("obs", *agent_.normalizer_, x);
   ActorCriticImpl& model = *agent_.model_;
   const std::string features = s.mlp("actor", *model.actor_trunk, x);
   if (model.options.discrete()) {
