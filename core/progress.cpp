@@ -26,7 +26,7 @@ Progress::Progress(std::string label, int64_t total, std::string unit, int64_t s
 
 Progress::~Progress() {
   if (active_progress == this) active_progress = outer_;
-  if (!finished_ && tty_ && last_done_ > 0) std::fputc('\n', stderr);
+  if (!finished_ && tty_ && printed_) std::fputc('\n', stderr);
 }
 
 void Progress::report_activity(const std::string& what) {
@@ -79,6 +79,7 @@ void Progress::print(int64_t done, const std::string& extra, bool final) {
                 unit_.c_str(), speed, final ? "took" : "ETA",
                 format_duration(final ? elapsed : eta).c_str(), extra.empty() ? "" : "| ",
                 extra.c_str());
+  printed_ = true;
   if (tty_)
     std::fprintf(stderr, "\r\033[K%s%s", line, final ? "\n" : "");
   else

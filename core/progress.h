@@ -15,6 +15,9 @@ class Progress {
   // and the ETA leave out.
   Progress(std::string label, int64_t total, std::string unit = "steps", int64_t start = 0);
   ~Progress();
+  // The thread's active Progress is this object's address.
+  Progress(const Progress&) = delete;
+  Progress& operator=(const Progress&) = delete;
 
   // `done` is absolute; `extra` is appended to the line ("return 23.1").
   void update(int64_t done, const std::string& extra = "");
@@ -37,6 +40,7 @@ class Progress {
   int64_t total_, start_done_;
   bool tty_;
   bool finished_ = false;
+  bool printed_ = false;  // a line is on a terminal, to be ended
   std::chrono::steady_clock::time_point start_, last_;
   int64_t last_done_ = 0;
   Progress* outer_ = nullptr;  // the Progress active before this one

@@ -182,7 +182,9 @@ int run_experiment_jobs(const std::vector<WorkerTask>& tasks, int jobs, int thre
       std::fprintf(stderr, "[jobs] %s: %s\n", tasks[i].label.c_str(), last_line_of(tasks[i].log_file).c_str());
     }
     // A resumed experiment counts only what is left: the runs of this session.
-    const double eta = jobs_eta_seconds(finished_seconds, elapsed, tasks.size() - done - running.size(), parallel);
+    // After a stop request no queued run starts.
+    const size_t queued = stop_requested() ? 0 : tasks.size() - done - running.size();
+    const double eta = jobs_eta_seconds(finished_seconds, elapsed, queued, parallel);
     std::fprintf(stderr, "[jobs %zu/%zu done] the experiment's ETA %s\n", done, tasks.size(),
                  eta < 0 ? "? (no run finished yet; each run's own ETA is on its line)"
                          : (Progress::format_duration(eta) + " (from the mean of " +

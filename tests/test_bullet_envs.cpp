@@ -325,6 +325,10 @@ TEST_CASE("racecar: deterministic under a seed, save/restore, registry options",
   REQUIRE(sweeps_fifty > sweeps_five);
   REQUIRE(sweeps_fifty <= 50 + 2);
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::make_env("racecar", mvrl::json{{"solver_iterations", 0}}), "solver_iterations");
+  auto from_config = mvrl::make_env("racecar", mvrl::json{{"solver_iterations", 5}});
+  Racecar& configured = dynamic_cast<Racecar&>(*from_config);
+  Racecar again(five);
+  REQUIRE(run(configured, 9) == run(again, 9));
 }
 
 // ---------------------------------------------------------------------------

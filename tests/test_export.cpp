@@ -1,6 +1,7 @@
 // mvrl_export's TorchScript: loaded with torch::jit::load, it acts as the
 // run's policy does (deterministic), bit for bit, for PPO per view, MV-MF
-// and MV-PT on a discrete env and PPO on a continuous one.
+// and MV-PT on a discrete env, PPO on a continuous one, and DDPG+HER per
+// view and MV-MF with DDPG+HER on Parking.
 #include <catch2/catch.hpp>
 
 #include <torch/script.h>

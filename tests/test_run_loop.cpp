@@ -235,10 +235,12 @@ TEST_CASE("progress: long work inside one unit shows on the innermost active lin
   REQUIRE(out.find("model fit 3/100") != std::string::npos);
   REQUIRE(out.find("inner job") < out.find("model fit 3/100"));
   // Back to the outer line once the inner one is gone, at the resumed run's position.
-  REQUIRE(out.find("outer job  40.0% 40/100 steps") != std::string::npos);
-  REQUIRE(out.find("random rollouts 7/20") != std::string::npos);
+  const size_t note = out.find("random rollouts 7/20");
+  REQUIRE(note != std::string::npos);
+  const size_t line_start = out.rfind('\n', note) == std::string::npos ? 0 : out.rfind('\n', note) + 1;
+  REQUIRE(out.compare(line_start, 31, "outer job  40.0% 40/100 steps |") == 0);
   // A stopped run's last line says where it stopped, not the total.
-  REQUIRE(out.find("40/100 steps") != std::string::npos);
+  REQUIRE(out.find("stopped") != std::string::npos);
   REQUIRE(out.find("100/100") == std::string::npos);
   REQUIRE(out.find("after the finish") == std::string::npos);
   REQUIRE(out.find("after every line") == std::string::npos);

@@ -59,7 +59,7 @@ void DdpgHerPolicy::to_script(PolicyScript& s) {
   std::string desired = s.let("g", "torch.zeros([n, " + std::to_string(G) + "])");
   for (size_t j = 0; j < s.view_spaces().size(); ++j) {
     const int64_t d = s.view_spaces()[j].flat_size() - 2 * G;
-    const std::string v = s.let("v", "views[" + std::to_string(j) + "].reshape(n, -1)");
+    const std::string v = s.let("v", "views[" + std::to_string(j) + "].reshape(n, -1).float()");
     parts.push_back(v + "[:, 0:" + std::to_string(d) + "]");
     desired = s.let("g", desired + " + present[:, " + std::to_string(j) + ":" + std::to_string(j + 1) + "].float() * " +
                              v + "[:, " + std::to_string(d + G) + ":" + std::to_string(d + 2 * G) + "]");

@@ -529,7 +529,11 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   const double rec_flop = 2 * 3 * frames * (enc + dec) + frames * enc;
   std::vector<double> pred_s, rec_s;
   const double rss_before = peak_rss_mib();
-  const double sgemm_before = sgemm_gflop_per_s(1024);
+  // The yardstick is a CPU matrix product, measured by rank 0 alone (every
+  // rank at once would measure a contended machine); none on a GPU.
+  const bool yardstick = rank == 0 && x.device == "cpu";
+  if (group) group->barrier("the sgemm yardstick");
+  const double sgemm_before = yardstick ? sgemm_gflop_per_s(1024) : 0.0;
   for (int64_t i = 0; i < x.benchmark_minibatches + 1; ++i) {  // the first of each is a warm-up
     const auto batch = to_batch(loader.sample(static_cast<int>(shard), static_cast<int>(x.learner.length), rng));
     if (group) group->barrier("the benchmark's start");
@@ -555,9 +559,10 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   };
   const double p = mean(pred_s), r = mean(rec_s);
   // Again after the minibatches: the two brackets show whether the machine's speed moved meanwhile.
-  const double sgemm_after = sgemm_gflop_per_s(1024);
+  if (group) group->barrier("the sgemm yardstick after the minibatches");
+  const double sgemm_after = yardstick ? sgemm_gflop_per_s(1024) : 0.0;
   const double sgemm = 0.5 * (sgemm_before + sgemm_after);
-  const json result = {{"pair", "original-" + partner},
+  json result = {{"pair", "original-" + partner},
                        {"threads", x.threads},
                        {"device", x.device},
                        {"data_parallel_ranks", world},
@@ -578,15 +583,17 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
                        {"reconstruction_minibatch_s", r},
                        {"prediction_gflop_per_s", pred_flop / 1e9 / p},
                        {"reconstruction_gflop_per_s", rec_flop / 1e9 / r},
-                       {"sgemm_1024_gflop_per_s_before", sgemm_before},
-                       {"sgemm_1024_gflop_per_s_after", sgemm_after},
-                       {"prediction_share_of_sgemm", pred_flop / 1e9 / p / sgemm},
-                       {"reconstruction_share_of_sgemm", rec_flop / 1e9 / r / sgemm},
                        {"iteration_s_estimate", x.learner.prediction_minibatches * p + x.learner.reconstruction_minibatches * r},
                        {"peak_rss_mib", peak_rss_mib()},
                        {"peak_rss_mib_before_training", rss_before},
                        {"minibatches_timed", pred_s.size()}};
   if (rank > 0) return 0;
+  if (yardstick) {
+    result["sgemm_1024_gflop_per_s_before"] = sgemm_before;
+    result["sgemm_1024_gflop_per_s_after"] = sgemm_after;
+    result["prediction_share_of_sgemm"] = pred_flop / 1e9 / p / sgemm;
+    result["reconstruction_share_of_sgemm"] = rec_flop / 1e9 / r / sgemm;
+  }
   write_json_atomic(top.sub("benchmark.json"), result);
   std::printf("%s\n", result.dump(2).c_str());
   return 0;

@@ -103,8 +103,8 @@ StepResult Racecar::do_step(const Vec& a) {
   r.reward = std::isfinite(d) ? -d : kNoPointsReward;
   // The substep counter is upstream's only end of an episode; it reports done.
   r.terminated = m.counter > kSubstepLimit;
-  // solver_sweeps: the constraint solver's sweeps per physics step (at most
-  // solver_iterations; where the time goes, docs/benchmarks.md).
+  // solver_sweeps: the constraint solver's sweeps per physics step as Bullet
+  // counts them (up to solver_iterations + 2; where the time goes, docs/benchmarks.md).
   r.info = {{"distance", d},
             {"solver_sweeps", static_cast<double>(m.sim->solver_sweeps() - sweeps_before) / physics_steps}};
   return r;

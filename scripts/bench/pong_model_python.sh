@@ -34,15 +34,22 @@ print("| %s | %s | %.2f | %.2f | %.0f, %.0f | %.0f, %.0f | %.2f, %.2f | %.0f |" 
     d["prediction_share_of_sgemm"], d["reconstruction_share_of_sgemm"], rss))
 PYEOF
 }
-sum() { "$PY" -c "import json,sys; t=open(sys.argv[1]).read().strip().splitlines()[-1] if sys.argv[1].endswith('.out') else open(sys.argv[1]).read(); d=json.loads(t); print(d['prediction_minibatch_s'] + d['reconstruction_minibatch_s'])" "$1"; }
+minibatch_sum() { "$PY" -c "import json,sys; t=open(sys.argv[1]).read().strip().splitlines()[-1] if sys.argv[1].endswith('.out') else open(sys.argv[1]).read(); d=json.loads(t); print(d['prediction_minibatch_s'] + d['reconstruction_minibatch_s'])" "$1"; }
+# The training data first, so that no timed run's memory includes collecting it.
+"$PY" -c "import json,sys; json.dump(json.load(open(sys.argv[1]))['data']['collect'], open(sys.argv[2], 'w'))" \
+  "$CONFIG" "$TMP/collect.json"
+"$BIN/mvrl_pong_collect" "$TMP/collect.json" --out "$TMP/collect" > "$TMP/collect.log" 2>&1 ||
+  { cat "$TMP/collect.log" >&2; echo "collecting the benchmark's data failed" >&2; exit 1; }
 for i in $(seq 1 "$RUNS"); do
   /usr/bin/time -v "$BIN/mvrl_pong_model" "$CONFIG" --set benchmark.minibatches="$MB" \
-    --set data.file="$TMP/train_30.mvds" --out "$TMP/mvrl_$i" > /dev/null 2> "$TMP/mv.time"
+    --set data.file="$TMP/collect/dataset.mvds" --out "$TMP/mvrl_$i" > /dev/null 2> "$TMP/mv.time" ||
+    { cat "$TMP/mv.time" >&2; echo "mvrl_pong_model failed (run $i)" >&2; exit 1; }
   row "$i" mvrl "$TMP/mvrl_$i/benchmark.json" "$TMP/mv.time"
-  sum "$TMP/mvrl_$i/benchmark.json" >> "$TMP/mv.s"
-  /usr/bin/time -v "$PY" scripts/bench/python_pong_model.py --config "$CONFIG" --minibatches "$MB" > "$TMP/py.out" 2> "$TMP/py.time"
+  minibatch_sum "$TMP/mvrl_$i/benchmark.json" >> "$TMP/mv.s"
+  /usr/bin/time -v "$PY" scripts/bench/python_pong_model.py --config "$CONFIG" --minibatches "$MB" > "$TMP/py.out" 2> "$TMP/py.time" ||
+    { cat "$TMP/py.time" >&2; echo "the Python reference failed (run $i)" >&2; exit 1; }
   row "$i" "Python PyTorch" "$TMP/py.out" "$TMP/py.time"
-  sum "$TMP/py.out" >> "$TMP/py.s"
+  minibatch_sum "$TMP/py.out" >> "$TMP/py.s"
 done
 median() { sort -g "$1" | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 py=$(median "$TMP/py.s"); mv=$(median "$TMP/mv.s")

@@ -25,6 +25,7 @@ import csv
 import json
 import math
 import os
+import statistics
 import subprocess
 import tempfile
 
@@ -68,8 +69,8 @@ def check(binary, golden, iterations, tmp):
     tests += [(abs(float(rows[t]["reward"]) - run["reward"][t]), 0.1 + 2 * spread[t + 1]) for t in range(n)]
     for err, tol in tests:
       checks += 1
-      failed += err >= tol
-      worst_ratio = max(worst_ratio, err / tol)
+      failed += not (err < tol)  # as the C++ CHECK(off < tol): a NaN fails
+      worst_ratio = max(worst_ratio, err / tol) if err == err else float("inf")
     done = [rows[t]["terminated"] == "1" for t in range(n)]
     checks += 1
     failed += done != run["done"][:n]
@@ -99,7 +100,7 @@ def main():
   p.add_argument("binary", nargs="?", default="build/bin/mvrl_env")
   p.add_argument("--iterations", default="50,100,45,40,30,20,10,5,1")
   p.add_argument("--bench-steps", type=int, default=210)
-  p.add_argument("--rounds", type=int, default=2)
+  p.add_argument("--rounds", type=int, default=3)
   a = p.parse_args()
   levels = [int(x) for x in a.iterations.split(",")]
   if any(n < 1 for n in levels):
@@ -121,7 +122,7 @@ def main():
       mine, ref = bench_pair(a.binary, n, levels[0], a.bench_steps)
       speeds[n].append(mine)
       ratios[n].append(mine / ref)
-  median = lambda v: sorted(v)[len(v) // 2]
+  median = statistics.median
   print("solver_iterations | solver sweeps per physics step (Bullet's count) | failed checks (of all) | "
         "worst error / tolerance | max ball error per run (m) | "
         "env steps per CPU s (median of %d pairs; range) | speed against %d sweeps beside it (median)" % (a.rounds, levels[0]))
