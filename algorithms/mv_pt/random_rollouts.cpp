@@ -16,8 +16,8 @@ int64_t gather_random_rollouts(const EnvConfig& env, int64_t policy_episodes, in
   VecObs obs = vec.reset(seed);
   const int64_t episodes = std::max(policy_episodes, other_episodes);
   int64_t done = 0, steps = 0;
+  Progress::report_activity("random rollouts 0/" + std::to_string(episodes));
   while (done < episodes) {
-    Progress::report_activity("random rollouts " + std::to_string(done) + "/" + std::to_string(episodes));
     const torch::Tensor a = policy.act(obs, false);
     VecStep s = vec.step(a);
     ++steps;
@@ -28,6 +28,8 @@ int64_t gather_random_rollouts(const EnvConfig& env, int64_t policy_episodes, in
       }
       buffer.add(std::move(e));
       ++done;
+      // Once per episode, not per step: the note's string costs more than a step of Cartpole.
+      Progress::report_activity("random rollouts " + std::to_string(done) + "/" + std::to_string(episodes));
     }
     obs = std::move(s.obs);
   }
