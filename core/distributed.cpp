@@ -1,5 +1,7 @@
 #include "core/distributed.h"
 
+#include <csignal>
+
 // Debian's LibTorch is built with Gloo, but its headers only declare
 // ProcessGroupGloo under this macro (libgloo-dev provides gloo's headers).
 #ifndef USE_C10D_GLOO
@@ -73,6 +75,11 @@ std::shared_ptr<DataParallelGroup> DataParallelGroup::connect(const DistributedO
   if (o.world_size < 1 || o.rank < 0 || o.rank >= o.world_size)
     throw std::invalid_argument("data-parallel group: rank " + std::to_string(o.rank) + " of world size " +
                                 std::to_string(o.world_size));
+  // A peer that went away must end this rank with an error naming the
+  // operation, not silently: gloo writes to its sockets with writev(), which
+  // raises SIGPIPE (default action: death, exit status 141) once the peer's
+  // end is closed. Ignored, the write fails with EPIPE and gloo throws.
+  if (o.world_size > 1) std::signal(SIGPIPE, SIG_IGN);
   std::shared_ptr<DataParallelGroup> g(new DataParallelGroup(o));
   const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(o.timeout_s * 1000));
   const std::string where = o.master_addr + ":" + std::to_string(o.master_port);

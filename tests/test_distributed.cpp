@@ -2,6 +2,7 @@
 // two ranks on loopback, errors instead of hangs, and DD-PPO's update on two
 // ranks with half the envs each against one agent with all of them. The two
 // ranks are two threads of this process, each with its own process group.
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -121,6 +122,12 @@ TEST_CASE("distributed: a peer that never arrives or goes away ends the other ra
     CHECK(what.find("rank 0 of 2: all-reduce of the gradient failed") != std::string::npos);
     CHECK(what.find("MVRL_DIST_TIMEOUT_S") != std::string::npos);
   }
+  // Writing to the departed peer: EPIPE and an error, never death by SIGPIPE (exit 141, no message).
+  struct sigaction pipe_action {};
+  REQUIRE(::sigaction(SIGPIPE, nullptr, &pipe_action) == 0);
+  CHECK(pipe_action.sa_handler == SIG_IGN);
+  torch::Tensor big = torch::ones({1 << 20});
+  CHECK_THROWS_AS(g0->broadcast(big, 0, "the parameters"), DistributedError);
 }
 
 TEST_CASE("distributed: bad rendezvous variables are errors naming the variable", "[distributed]") {
@@ -490,7 +497,7 @@ TEST_CASE("distributed: a rank with a run directory of its own refuses an earlie
   REQUIRE(std::filesystem::exists(shard + "/checkpoints"));
   auto [b0, b1] = run_two_ranks(cfg + " --out " + dir + "/zero --overwrite", dir + "/b", "", cfg + " --out " + dir + "/one");
   const std::string log1 = mvrl_test::read_text(dir + "/b_1.log");
-  INFO(log1);
+  INFO("rank 1:\n" << log1 << "\nrank 0:\n" << mvrl_test::read_text(dir + "/b_0.log"));
   CHECK(b1 == 2);
   CHECK(log1.find("holds an earlier run's shard; pass --overwrite") != std::string::npos);
   CHECK(b0 == 1);  // its peer went away
