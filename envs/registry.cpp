@@ -1,7 +1,10 @@
 #include "envs/registry.h"
 
+#include <cfloat>
+#include <sstream>
 #include <stdexcept>
 
+#include "core/cli.h"
 #include "core/registry.h"
 #include "envs/bullet/hopper.h"
 #include "envs/bullet/racecar.h"
@@ -10,29 +13,47 @@
 #include "envs/parking/parking_env.h"
 #include "envs/pendulum.h"
 #include "envs/pong/pong_env.h"
+#include "envs/views/pong_views.h"
 
 namespace mvrl {
 
 namespace {
 
-Registry<EnvFactory>& registry() {
-  static Registry<EnvFactory> r({
+json paper_vector_views(const std::vector<std::string>& names) {
+  json views = json::array();
+  const bool all = names.size() == 1 && names[0] == "all";
+  for (const auto& n : all ? std::vector<std::string>{"original", "noisy"} : names) {
+    if (n == "original") views.push_back({{"name", n}, {"type", "identity"}});
+    else if (n == "noisy") views.push_back({{"name", n}, {"type", "paper_noisy"}});
+    else throw std::invalid_argument("unknown view \"" + n + "\" (known: original, noisy)");
+  }
+  return views;
+}
+
+json pong_paper_views(const std::vector<std::string>& names) {
+  json views = json::array();
+  for (const auto& [name, type] : pong::paper_view_types(names)) views.push_back({{"name", name}, {"type", type}});
+  return views;
+}
+
+Registry<EnvRegistration>& registry() {
+  static Registry<EnvRegistration> r({
       {"cartpole",
-       [](ConfigReader& o) -> std::unique_ptr<Env> {
+       {[](ConfigReader& o) -> std::unique_ptr<Env> {
          CartpoleOptions c;
          c.version = o.string("version", c.version, {"v0", "v1"});
          c.max_episode_steps = o.integer("max_episode_steps", c.max_episode_steps, Range::at_least(0));
          return std::make_unique<Cartpole>(c);
-       }},
+       }}},
       {"pendulum",
-       [](ConfigReader& o) -> std::unique_ptr<Env> {
+       {[](ConfigReader& o) -> std::unique_ptr<Env> {
          PendulumOptions p;
          p.gravity = o.number("gravity", p.gravity, Range::positive());
          p.max_episode_steps = o.integer("max_episode_steps", p.max_episode_steps, Range::at_least(1));
          return std::make_unique<Pendulum>(p);
-       }},
+       }}},
       {"pong",
-       [](ConfigReader& o) -> std::unique_ptr<Env> {
+       {[](ConfigReader& o) -> std::unique_ptr<Env> {
          PongOptions p;
          p.obs = o.choice("obs", p.obs, pong_obs_names());
          p.frame_skip = static_cast<int>(o.integer("frame_skip", p.frame_skip, Range::closed(1, 16)));
@@ -44,9 +65,12 @@ Registry<EnvFactory>& registry() {
          p.game.cpu_speed = o.number("cpu_speed", p.game.cpu_speed, Range::at_least(0));
          p.game.cpu_rest_every = static_cast<int>(o.integer("cpu_rest_every", p.game.cpu_rest_every, Range::at_least(0)));
          return std::make_unique<PongEnv>(p);
-       }},
+       },
+        {},
+        pong_paper_views,
+        {"all"}}},
       {"parking",
-       [](ConfigReader& o) -> std::unique_ptr<Env> {
+       {[](ConfigReader& o) -> std::unique_ptr<Env> {
          ParkingOptions p;
          p.layout = o.string("layout", p.layout, {"current", "2019"});
          p.max_episode_steps = o.integer("max_episode_steps", p.max_episode_steps, Range::at_least(0));
@@ -56,18 +80,19 @@ Registry<EnvFactory>& registry() {
          // Absent: the layout's own motion equations (current: today's; 2019: highway-env's of 2019).
          if (o.has("dynamics")) p.dynamics = o.string("dynamics", std::string("current"), {"current", "2019"});
          return std::make_unique<ParkingEnv>(p);
-       }},
+       }}},
       {"hopper",
-       [](ConfigReader& o) -> std::unique_ptr<Env> {
+       {[](ConfigReader& o) -> std::unique_ptr<Env> {
          HopperOptions h;
          h.max_episode_steps = o.integer("max_episode_steps", h.max_episode_steps, Range::at_least(0));
          const auto q = o.numbers("init_joints", {});
          if (!q.empty() && q.size() != 3) o.fail("init_joints", "expected 3 joint angles (thigh, leg, foot)");
          if (q.size() == 3) h.init_joints = std::array<double, 3>{q[0], q[1], q[2]};
          return std::make_unique<Hopper>(h);
-       }},
+       },
+        {{"--init-joints", "init_joints", 3, "q1,q2,q3: the thigh, leg and foot start angles"}}}},
       {"racecar",
-       [](ConfigReader& o) -> std::unique_ptr<Env> {
+       {[](ConfigReader& o) -> std::unique_ptr<Env> {
          RacecarOptions r;
          r.discrete = o.boolean("discrete", r.discrete);
          r.max_episode_steps = o.integer("max_episode_steps", r.max_episode_steps, Range::at_least(0));
@@ -77,19 +102,55 @@ Registry<EnvFactory>& registry() {
          r.solver_iterations =
              static_cast<int>(o.integer("solver_iterations", r.solver_iterations, Range::closed(1, 10000)));
          return std::make_unique<Racecar>(r);
-       }},
+       },
+        {{"--ball", "ball", 2, "X,Y: the ball's world position"}}}},
   });
   return r;
 }
 
 }  // namespace
 
-void register_env(const std::string& name, EnvFactory factory) { registry().add(name, std::move(factory)); }
+void register_env(const std::string& name, EnvFactory factory) {
+  register_env(name, EnvRegistration(std::move(factory)));
+}
+
+void register_env(const std::string& name, EnvRegistration registration) {
+  if (!registration.make) throw std::invalid_argument("register_env(\"" + name + "\"): no factory");
+  for (const auto& f : registration.flags)
+    if (f.flag.rfind("--", 0) != 0 || f.option.empty() || f.count == 0)
+      throw std::invalid_argument("register_env(\"" + name + "\"): flag \"" + f.flag +
+                                  "\" needs a --name, an option and a count of at least 1");
+  registry().add(name, std::move(registration));
+}
 
 std::vector<std::string> env_names() { return registry().names(); }
 
+std::vector<EnvFlag> env_flags(const std::string& name) { return registry().get(name, "env").flags; }
+
+void apply_env_flag(json& options, const EnvFlag& flag, const std::string& text) {
+  json out = json::array();
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, ',');) {
+    try {
+      out.push_back(parse_number_flag(flag.flag, item, -DBL_MAX, DBL_MAX));
+    } catch (const std::invalid_argument&) {
+      throw std::invalid_argument(flag.flag + ": \"" + item + "\" is not a number");
+    }
+  }
+  if (out.size() != flag.count)
+    throw std::invalid_argument(flag.flag + ": expected " + std::to_string(flag.count) +
+                                " comma-separated numbers (" + flag.help + "), got \"" + text + "\"");
+  options[flag.option] = out;
+}
+
+json named_views(const std::string& env_name, const std::vector<std::string>& names) {
+  const EnvRegistration r = registry().get(env_name, "env");
+  const std::vector<std::string>& list = names.empty() ? r.default_views : names;
+  return r.views ? r.views(list) : paper_vector_views(list);
+}
+
 std::unique_ptr<Env> make_env(const std::string& name, ConfigReader& options) {
-  auto env = registry().get(name, "env")(options);
+  auto env = registry().get(name, "env").make(options);
   options.finish();
   return env;
 }

@@ -12,6 +12,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/config.h"
@@ -20,8 +21,43 @@
 namespace mvrl {
 
 using EnvFactory = std::function<std::unique_ptr<Env>(ConfigReader& options)>;
+
+// A command-line shorthand an env declares for one of its options: tools
+// such as mvrl_env accept `FLAG a,b,c` for `options.OPTION = [a, b, c]`,
+// exactly `count` finite numbers.
+struct EnvFlag {
+  std::string flag;    // "--init-joints"
+  std::string option;  // "init_joints"
+  size_t count = 1;
+  std::string help;  // "q1,q2,q3: the hopper's start angles"
+};
+
+// The views a tool builds by name for an env (mvrl_env --views a,b): view
+// objects ({"name", "type", ...}) for the names; throws std::invalid_argument
+// naming the known names. An env without its own gets the paper's vector
+// views: "original" (identity) and "noisy" (paper_noisy).
+using NamedViews = std::function<json(const std::vector<std::string>& names)>;
+
+struct EnvRegistration {
+  EnvRegistration() = default;
+  EnvRegistration(EnvFactory make, std::vector<EnvFlag> flags = {}, NamedViews views = {},
+                  std::vector<std::string> default_views = {"original", "noisy"})
+      : make(std::move(make)), flags(std::move(flags)), views(std::move(views)),
+        default_views(std::move(default_views)) {}
+  EnvFactory make;
+  std::vector<EnvFlag> flags;
+  NamedViews views;  // empty: the paper's vector views
+  std::vector<std::string> default_views{"original", "noisy"};
+};
+
 void register_env(const std::string& name, EnvFactory factory);
+void register_env(const std::string& name, EnvRegistration registration);
 std::vector<std::string> env_names();
+std::vector<EnvFlag> env_flags(const std::string& name);
+// Sets options[flag.option] from FLAG's text ("0.1,-0.2,0"); errors name the flag.
+void apply_env_flag(json& options, const EnvFlag& flag, const std::string& text);
+// The view objects of an env section for the names ({} = the env's defaults).
+json named_views(const std::string& env_name, const std::vector<std::string>& names);
 // Reads (and finishes) the env's options object.
 std::unique_ptr<Env> make_env(const std::string& name, ConfigReader& options);
 std::unique_ptr<Env> make_env(const std::string& name, const json& options = json::object());

@@ -3,13 +3,14 @@
 //   mvrl_env bench   --env NAME [--num-envs N] [--steps S] [--threads T]
 //   mvrl_env frames  --env pong [--views all|original,mirror,...] --steps N --out DIR
 //   mvrl_env frames  --env hopper|racecar|parking|cartpole --steps N --out DIR   (render(): PNGs + a video)
-// Bullet envs: --init-joints q1,q2,q3 (hopper start angles) and --ball X,Y
-// (racecar ball position) are shorthands for the env options init_joints / ball.
-// All take [--env-config FILE] (an "env" section as in experiment configs)
-// and [--option KEY=VALUE] (env options); the default views are the paper's
-// two: the original observation and the normalised + 2 dummy + noise 0.1 one
-// (for Pong: --views, default "all", the five image views of appendix C.1).
+// All take [--env-config FILE] (an "env" section as in experiment configs),
+// [--option KEY=VALUE] (env options), the shorthands each env declares for
+// its options (envs/registry.cpp: Hopper's --init-joints, RACECAR's --ball)
+// and [--views NAME,...]: the views the env builds by name, by default the
+// paper's two (the original observation and the normalised + 2 dummy +
+// noise 0.1 one; for Pong "all", the five image views of appendix C.1).
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -26,7 +27,6 @@
 #include "envs/frames.h"
 #include "envs/registry.h"
 #include "envs/vec_env.h"
-#include "envs/views/pong_views.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -41,13 +41,24 @@ const char* kUsage =
     "       mvrl_env bench   --env NAME [--num-envs N] [--steps S] [--threads T]\n"
     "       mvrl_env frames  --env pong [--views all|NAME,NAME...] --steps N --out DIR [--seed S]\n"
     "       mvrl_env frames  --env hopper|racecar|parking|... --steps N --out DIR [--seed S]   (render() frames)\n"
-    "       --init-joints q1,q2,q3 (hopper start), --ball X,Y (racecar ball position)\n"
     "options for all: --env-config FILE (an \"env\" config section), --option KEY=VALUE (env option),\n"
-    "  --views (Pong: all, or a comma list of original, transposed, hswapped, inverse, mirror)";
+    "  --views NAME,NAME... (vector envs: original, noisy or all, the default; Pong: all, the default,\n"
+    "  or original, transposed, hswapped, inverse, mirror)";
+
+// The usage, with the shorthands each registered env declares.
+std::string usage() {
+  std::string u = kUsage;
+  for (const auto& name : env_names())
+    for (const auto& f : env_flags(name)) u += "\n  " + f.flag + " " + f.help + " (" + name + ": options." + f.option + ")";
+  return u;
+}
 
 struct Args {
-  std::string command, env = "cartpole", env_config, actions, out, views = "all", init_joints, ball;
+  std::string command, env = "cartpole", env_config, actions, out, views = "all";
   std::vector<std::string> options;
+  // Flags this tool does not know, in order: the env's shorthands, checked
+  // once the env is known (--env may come after them).
+  std::vector<std::pair<std::string, std::string>> env_flags;
   uint64_t seed = 0;
   int64_t steps = -1;
   int num_envs = 8, threads = 1;
@@ -62,7 +73,7 @@ Args parse(int argc, char** argv) {
   if (argc < 2) throw std::invalid_argument("missing command: rollout, bench or frames (see --help)");
   a.command = argv[1];
   if (a.command == "--help" || a.command == "-h") {
-    std::puts(kUsage);
+    std::puts(usage().c_str());
     std::exit(0);
   }
   if (a.command != "rollout" && a.command != "bench" && a.command != "frames")
@@ -81,50 +92,41 @@ Args parse(int argc, char** argv) {
     else if (f == "--actions") a.actions = value();
     else if (f == "--out") a.out = value();
     else if (f == "--views") a.views = value();
-    else if (f == "--init-joints") a.init_joints = value();
-    else if (f == "--ball") a.ball = value();
     else if (f == "--num-envs") a.num_envs = static_cast<int>(parse_int(f, value(), 1));
     else if (f == "--threads") a.threads = static_cast<int>(parse_int(f, value(), 1));
+    else if (f.rfind("--", 0) == 0 && f.size() > 2 && i + 1 < argc) a.env_flags.emplace_back(f, value());
     else throw std::invalid_argument("unknown option " + f + " (see --help)");
   }
   return a;
 }
 
-// "all" or "original,mirror" -> the view objects of an env section.
-json pong_views_json(const std::string& list) {
+// "all" or "original,mirror" -> the env's view objects of those names.
+json views_json(const std::string& env, const std::string& list) {
   std::vector<std::string> names;
   std::stringstream ss(list);
   for (std::string n; std::getline(ss, n, ',');)
     if (!n.empty()) names.push_back(n);
   if (names.empty()) throw std::invalid_argument("--views: expected \"all\" or a comma list of view names");
-  json views = json::array();
   try {
-    for (const auto& [name, type] : pong::paper_view_types(names)) views.push_back({{"name", name}, {"type", type}});
+    return named_views(env, names);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("--views: ") + e.what());
   }
-  return views;
 }
 
-// "0.1,-0.2,0" -> [0.1, -0.2, 0], exactly n finite numbers.
-json number_list(const std::string& flag, const std::string& text, size_t n) {
-  json out = json::array();
-  std::stringstream ss(text);
-  for (std::string item; std::getline(ss, item, ',');) {
-    size_t used = 0;
-    double x = 0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
+// The env's own shorthand for each flag left over from parse().
+void apply_env_flags(const Args& a, const std::string& env, json& options) {
+  const std::vector<EnvFlag> declared = env_flags(env);
+  for (const auto& [flag, text] : a.env_flags) {
+    const auto it = std::find_if(declared.begin(), declared.end(), [&](const EnvFlag& d) { return d.flag == flag; });
+    if (it == declared.end()) {
+      std::string known;
+      for (const auto& d : declared) known += (known.empty() ? "" : ", ") + d.flag;
+      throw std::invalid_argument("unknown option " + flag + " (env \"" + env + "\" declares " +
+                                  (known.empty() ? std::string("no flags of its own") : known) + "; see --help)");
     }
-    if (used == 0 || used != item.size() || !std::isfinite(x))
-      throw std::invalid_argument(flag + ": \"" + item + "\" is not a number");
-    out.push_back(x);
+    apply_env_flag(options, *it, text);
   }
-  if (out.size() != n)
-    throw std::invalid_argument(flag + ": expected " + std::to_string(n) + " comma-separated numbers, got \"" + text + "\"");
-  return out;
 }
 
 EnvConfig env_config(const Args& a) {
@@ -132,17 +134,17 @@ EnvConfig env_config(const Args& a) {
   if (!a.env_config.empty()) {
     section = load_json_file(a.env_config);
     if (section.contains("env")) section = section["env"];
-  } else if (a.env == "pong") {
-    section = {{"name", a.env}, {"views", pong_views_json(a.views)}};
   } else {
-    section = {{"name", a.env},
-               {"views", json::array({json{{"name", "original"}, {"type", "identity"}},
-                                      json{{"name", "noisy"}, {"type", "paper_noisy"}}})}};
+    section = {{"name", a.env}, {"views", views_json(a.env, a.views)}};
   }
   if (!section.contains("options") || section["options"].is_null()) section["options"] = json::object();
   for (const auto& o : a.options) apply_override(section["options"], o);
-  if (!a.init_joints.empty()) section["options"]["init_joints"] = number_list("--init-joints", a.init_joints, 3);
-  if (!a.ball.empty()) section["options"]["ball"] = number_list("--ball", a.ball, 2);
+  if (!a.env_flags.empty()) {
+    if (!section.contains("name") || !section["name"].is_string())
+      throw std::invalid_argument("--env-config: the env section has no \"name\" to read " + a.env_flags[0].first +
+                                  " against");
+    apply_env_flags(a, section["name"].get<std::string>(), section["options"]);
+  }
   section["num_envs"] = a.num_envs;
   section["threads"] = a.threads;
   ConfigReader r(section, "env");
@@ -431,23 +433,25 @@ int render_frames(const Args& a, const EnvConfig& cfg) {
   return 0;
 }
 
+// Envs with image views (Pong's five): the env's render() with every image
+// view beside it, one PNG per step and a video of the render; other envs: render_frames.
 int frames(const Args& a) {
   if (a.out.empty()) throw std::invalid_argument("frames: --out DIR is required");
   EnvConfig cfg = env_config(a);
-  if (cfg.name != "pong") return render_frames(a, cfg);
   auto env = make_multi_view_env(cfg);
-  for (const auto& s : env->view_spaces())
-    if (s.shape.size() != 3 || s.shape[0] != 1)
-      throw std::invalid_argument("frames: every view must be a [1, H, W] image, got " + s.describe());
+  const auto& spaces = env->view_spaces();
+  if (std::none_of(spaces.begin(), spaces.end(), is_image_view)) return render_frames(a, cfg);
   const int64_t steps = a.steps > 0 ? a.steps : 200;
-  make_dirs(a.out);
-  const std::string video_file = a.out + "/pong.avi";
-  // 15 observations a second = real time at frame skip 4 (60 Hz); doubled in size for viewing.
-  cv::VideoWriter video(video_file, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0,
-                        cv::Size(2 * pong::kWidth, 2 * pong::kHeight));
-  if (!video.isOpened()) throw std::runtime_error("frames: cannot write " + video_file + " (OpenCV MJPG writer)");
   Rng rng(derive_seed(a.seed, RngStream::kEnvToolActions));
   MultiViewObs obs = env->reset(a.seed);
+  const cv::Mat first = env->env().render();
+  if (first.empty()) throw std::invalid_argument("frames: env \"" + cfg.name + "\" cannot render");
+  const cv::Size video_size(2 * first.cols, 2 * first.rows);
+  make_dirs(a.out);
+  const std::string video_file = a.out + "/" + cfg.name + ".avi";
+  // 15 observations a second (for Pong real time at frame skip 4, 60 Hz); doubled in size for viewing.
+  cv::VideoWriter video(video_file, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0, video_size);
+  if (!video.isOpened()) throw std::runtime_error("frames: cannot write " + video_file + " (OpenCV MJPG writer)");
   Progress progress("frames", steps, "frames");
   for (int64_t t = 0; t < steps; ++t) {
     const cv::Mat raw = env->env().render();
@@ -457,9 +461,9 @@ int frames(const Args& a) {
       throw std::runtime_error("frames: cannot write " + a.out + name);
     cv::Mat bgr, big;
     cv::cvtColor(raw, bgr, cv::COLOR_RGB2BGR);
-    cv::resize(bgr, big, cv::Size(2 * pong::kWidth, 2 * pong::kHeight), 0, 0, cv::INTER_NEAREST);
+    cv::resize(bgr, big, video_size, 0, 0, cv::INTER_NEAREST);
     video.write(big);
-    MultiViewStep s = env->step({static_cast<float>(rng.integer(6))});
+    MultiViewStep s = env->step(random_action(env->action_space(), rng));
     obs = s.terminated || s.truncated ? env->reset() : s.obs;
     progress.update(t + 1);
   }
