@@ -3,6 +3,7 @@ add_library(mvrl_core STATIC
   config.cpp
   checkpoint.cpp
   distributed.cpp
+  op_profile.cpp
   plot.cpp
   progress.cpp
   resume.cpp

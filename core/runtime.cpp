@@ -1,6 +1,7 @@
 #include <dlfcn.h>
 #include <malloc.h>
 
+#include <fstream>
 #include <stdexcept>
 #include <thread>
 
@@ -77,5 +78,25 @@ RuntimeInfo init_runtime(int threads, const std::string& device) {
 const RuntimeInfo& runtime() { return state(); }
 
 torch::Device runtime_device() { return torch::Device(state().device); }
+
+std::string cpu_description() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line, model, flags;
+  while (std::getline(in, line) && (model.empty() || flags.empty())) {
+    const size_t colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    std::string key = line.substr(0, colon);
+    key.erase(key.find_last_not_of(" \t") + 1);
+    const std::string value = colon + 2 <= line.size() ? line.substr(colon + 2) : "";
+    if (key == "model name" && model.empty()) model = value;
+    if (key == "flags" && flags.empty()) flags = " " + value + " ";
+  }
+  const std::string vector = flags.find(" avx512f ") != std::string::npos ? "AVX-512"
+                             : flags.find(" avx2 ") != std::string::npos  ? "AVX2"
+                             : flags.empty()                              ? "vector extensions unknown"
+                                                                          : "no AVX2";
+  return (model.empty() ? std::string("unknown CPU") : model) + ", " + std::to_string(hardware_threads()) +
+         " threads, " + vector;
+}
 
 }  // namespace mvrl

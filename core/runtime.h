@@ -25,4 +25,10 @@ const RuntimeInfo& runtime();
 
 int hardware_threads();
 
+// The machine a benchmark ran on, for its record: the CPU's model name
+// (/proc/cpuinfo), its hardware threads and the widest vector extension
+// ("AMD EPYC, 2 threads, AVX-512"); speeds from different CPUs differ by
+// that much (docs/benchmarks.md). "unknown CPU, ..." where /proc is not there.
+std::string cpu_description();
+
 }  // namespace mvrl

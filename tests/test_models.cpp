@@ -1,5 +1,7 @@
 #include <cmath>
+#include <fstream>
 
+#include "core/op_profile.h"
 #include "models/actor_critic.h"
 #include "models/distributions.h"
 #include "models/mlp.h"
@@ -90,4 +92,46 @@ TEST_CASE("models: the observation normaliser tracks mean and variance", "[model
   const auto z = n->normalize(torch::tensor({{3.0f, -1.0f}, {1000.0f, -1.0f}}));
   REQUIRE(z[0][0].item<float>() == Approx(0.0).margin(0.05));
   REQUIRE(z[1][0].item<float>() == Approx(10.0));  // clipped
+}
+
+TEST_CASE("op profile: each op and input shape is counted apart, windows add up, and products carry their FLOPs",
+          "[models][profile]") {
+  const auto a = torch::randn({64, 32}), b = torch::randn({32, 16}), c = torch::randn({8, 8});
+  OpProfiler p;
+  p.start();
+  for (int i = 0; i < 3; ++i) (void)torch::mm(a, b);
+  p.stop();
+  (void)torch::mm(a, b);  // outside any window: not counted
+  p.start();
+  (void)torch::mm(c, c);
+  REQUIRE_THROWS_AS(p.start(), std::logic_error);
+  p.stop();
+  const auto rows = p.table();
+  auto find = [&](const std::string& shapes) {
+    for (const auto& r : rows)
+      if (r.name == "aten::mm" && r.shapes == shapes) return r;
+    FAIL("no aten::mm with inputs " << shapes);
+    return OpStat{};
+  };
+  const OpStat big = find("[64,32] [32,16]"), small = find("[8,8] [8,8]");
+  CHECK(big.calls == 3);
+  CHECK(small.calls == 1);
+  CHECK(big.gflop == Approx(3 * 2.0 * 64 * 32 * 16 / 1e9));
+  CHECK(small.gflop == Approx(2.0 * 8 * 8 * 8 / 1e9));
+  double self = 0;
+  for (const auto& r : rows) {
+    CHECK(r.self_ms >= 0);
+    CHECK(r.self_ms <= r.total_ms + 1e-9);
+    self += r.self_ms;
+  }
+  CHECK(p.self_ms() == Approx(self));
+  for (size_t i = 1; i < rows.size(); ++i) CHECK(rows[i - 1].self_ms >= rows[i].self_ms);
+  const std::string file = mvrl_test::temp_dir("op_profile") + "/p.csv";
+  p.write_csv(file);
+  std::ifstream in(file);
+  std::string header, first;
+  std::getline(in, header);
+  std::getline(in, first);
+  CHECK(header == "name,shapes,calls,self_ms,total_ms,self_share,gflop,gflop_per_s");
+  CHECK(first.rfind(rows[0].name + ",", 0) == 0);
 }

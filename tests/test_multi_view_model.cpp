@@ -1,13 +1,19 @@
 // The multi-view model's modules and losses: shapes, closed forms, the
 // alignment loss on hand-made batches, and the frozen reference.
 #include <cmath>
+#include <fstream>
+#include <string>
+#include <vector>
 
 #include "algorithms/gradient_step.h"
+#include "algorithms/multi_view_model/pong_model.h"
 #include "algorithms/multi_view_model/losses.h"
 #include "models/conv_vae.h"
 #include "models/latent_memory.h"
 #include "models/mlp_vae.h"
 #include "models/multi_view_model.h"
+#include "core/cli.h"
+#include "core/config.h"
 #include "test_helpers.h"
 
 using namespace mvrl;
@@ -317,4 +323,58 @@ TEST_CASE("multi-view model: reconstruction, prediction and validation losses on
   const auto lpt = predicted_transformation_loss(*model, 1, frames, actions, vectors);
   REQUIRE(std::isfinite(lpt.item<double>()));
   REQUIRE_FALSE(lpt.requires_grad());
+}
+
+TEST_CASE("pong model: the benchmark times minibatches beside the machine's sgemm, and profiled writes its op tables",
+          "[multi_view_model][pong][profile]") {
+  const std::string dir = mvrl_test::temp_dir("pong_benchmark");
+  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/pong_model_quick.json");
+  for (const char* part : {"data", "validation_data"}) {
+    c[part]["file"] = dir + "/" + part + ".mvds";
+    c[part]["collect"]["episodes"] = 2;
+    c[part]["collect"]["env"]["num_envs"] = 1;
+    c[part]["collect"]["env"]["options"]["max_episode_steps"] = 40;
+  }
+  c["partners"] = {"mirror"};
+  c["learner"]["batch"] = 2;
+  c["benchmark"] = {{"minibatches", 1}, {"profile", true}};
+  std::ofstream(dir + "/config.json") << c.dump(2);
+  ExperimentArgs args;
+  args.config_file = dir + "/config.json";
+  args.out = dir + "/run";
+  REQUIRE(run_pong_model(args) == 0);
+  const json b = load_json_file(dir + "/run/benchmark.json");
+  INFO(b.dump(2));
+  CHECK(b["minibatches_timed"] == 1);
+  CHECK(b["prediction_minibatch_s"].get<double>() > 0);
+  CHECK(b["reconstruction_minibatch_s"].get<double>() > 0);
+  CHECK(b["sgemm_1024_gflop_per_s_before"].get<double>() > 0);
+  CHECK(b["cpu"].get<std::string>().find(" threads, ") != std::string::npos);
+  CHECK(b["profiled"] == true);
+  for (const char* kind : {"prediction", "reconstruction"}) {
+    std::ifstream in(dir + "/run/profile_" + kind + ".csv");
+    std::string line;
+    REQUIRE(std::getline(in, line));
+    CHECK(line == "name,shapes,calls,self_ms,total_ms,self_share,gflop,gflop_per_s");
+    double share = 0;
+    bool convolution = false;
+    int rows = 0;
+    while (std::getline(in, line)) {
+      ++rows;
+      convolution = convolution || line.rfind("aten::convolution", 0) == 0;
+      std::vector<std::string> fields{""};  // CSV: a field with commas is quoted
+      bool quoted = false;
+      for (char ch : line) {
+        if (ch == '"') quoted = !quoted;
+        else if (ch == ',' && !quoted) fields.emplace_back();
+        else fields.back() += ch;
+      }
+      REQUIRE(fields.size() == 8);
+      share += std::stod(fields[5]);
+    }
+    INFO(kind << ": " << rows << " rows");
+    CHECK(rows > 10);
+    CHECK(convolution);                  // the ConvVAE's layers, forward and backward
+    CHECK(share == Approx(1.0).margin(1e-3));  // every op's self time, once
+  }
 }

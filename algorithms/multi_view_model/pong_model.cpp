@@ -12,12 +12,14 @@
 
 #include "algorithms/gradient_step.h"
 #include "core/distributed.h"
+#include "core/op_profile.h"
 #include "algorithms/multi_view_model/analysis.h"
 #include "algorithms/multi_view_model/learner.h"
 #include "algorithms/multi_view_model/world_models.h"
 #include "models/conv_vae.h"
 #include "models/mdn_rnn.h"
 #include "core/device.h"
+#include "core/runtime.h"
 #include "core/plot.h"
 #include "core/progress.h"
 #include "core/resume.h"
@@ -66,6 +68,7 @@ struct Config {
   WorldModelsOptions world_models;
   bool world_models_enabled = false;
   int64_t benchmark_minibatches = 0;  // > 0: time minibatches instead of training
+  bool benchmark_profile = false;     // op-by-op tables of the timed minibatches (slower: shares, not speeds)
   json resolved;
 };
 
@@ -121,6 +124,7 @@ Config read_config(const json& config) {
   wm.finish();
   auto bench = c.object_or_empty("benchmark");
   x.benchmark_minibatches = bench.integer("minibatches", 0, Range::at_least(0));
+  x.benchmark_profile = bench.boolean("profile", false);
   bench.finish();
   c.finish();
   x.resolved = c.resolved();
@@ -534,15 +538,22 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   const bool yardstick = rank == 0 && x.device == "cpu";
   if (group) group->barrier("the sgemm yardstick");
   const double sgemm_before = yardstick ? sgemm_gflop_per_s(1024) : 0.0;
+  OpProfiler pred_profile, rec_profile;
+  const bool profile = x.benchmark_profile && rank == 0;
   for (int64_t i = 0; i < x.benchmark_minibatches + 1; ++i) {  // the first of each is a warm-up
     const auto batch = to_batch(loader.sample(static_cast<int>(shard), static_cast<int>(x.learner.length), rng));
     if (group) group->barrier("the benchmark's start");
+    const bool profiled = profile && i > 0;
     auto t = std::chrono::steady_clock::now();
+    if (profiled) pred_profile.start();
     learner.prediction_update(batch);
+    if (profiled) pred_profile.stop();
     if (group) group->barrier("the prediction step's end");
     const double p = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     t = std::chrono::steady_clock::now();
+    if (profiled) rec_profile.start();
     learner.reconstruction_update(batch);
+    if (profiled) rec_profile.stop();
     if (group) group->barrier("the reconstruction step's end");
     const double r = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     if (i > 0) {
@@ -563,6 +574,7 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
   const double sgemm_after = yardstick ? sgemm_gflop_per_s(1024) : 0.0;
   const double sgemm = 0.5 * (sgemm_before + sgemm_after);
   json result = {{"pair", "original-" + partner},
+                       {"cpu", cpu_description()},
                        {"threads", x.threads},
                        {"device", x.device},
                        {"data_parallel_ranks", world},
@@ -588,6 +600,22 @@ int run_benchmark(const Config& x, std::shared_ptr<const pong::DatasetReader> tr
                        {"peak_rss_mib_before_training", rss_before},
                        {"minibatches_timed", pred_s.size()}};
   if (rank > 0) return 0;
+  if (profile) {
+    result["profiled"] = true;  // the times above include the profiler's own cost
+    result["prediction_profile"] = top.sub("profile_prediction.csv");
+    result["reconstruction_profile"] = top.sub("profile_reconstruction.csv");
+    pred_profile.write_csv(top.sub("profile_prediction.csv"));
+    rec_profile.write_csv(top.sub("profile_reconstruction.csv"));
+    for (const auto* k : {&pred_profile, &rec_profile}) {
+      const auto rows = k->table();
+      std::fprintf(stderr, "%s minibatches, the ops with the most self time (of %.0f ms in LibTorch):\n",
+                   k == &pred_profile ? "prediction" : "reconstruction", k->self_ms());
+      for (size_t j = 0; j < rows.size() && j < 12; ++j)
+        std::fprintf(stderr, "  %5.1f%%  %8.1f ms  %5lld x  %s %s\n", 100.0 * rows[j].self_ms / k->self_ms(),
+                     rows[j].self_ms, static_cast<long long>(rows[j].calls), rows[j].name.c_str(),
+                     rows[j].shapes.substr(0, 80).c_str());
+    }
+  }
   if (yardstick) {
     result["sgemm_1024_gflop_per_s_before"] = sgemm_before;
     result["sgemm_1024_gflop_per_s_after"] = sgemm_after;
