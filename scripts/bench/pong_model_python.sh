@@ -9,16 +9,11 @@
 # Prints one row per run and the ratio of the medians.
 #
 #   scripts/bench/pong_model_python.sh [RUNS] [MINIBATCHES]     (default 2 runs, 2 timed minibatches each)
-set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/../.."
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 RUNS=${1:-2}
 MB=${2:-2}
-BIN=${MVRL_BIN:-build/bin}
-PY=${PYTHON:-/usr/bin/python3}
-[[ -x $BIN/mvrl_pong_model ]] || { echo "no $BIN/mvrl_pong_model: build mvrl first" >&2; exit 1; }
-"$PY" -c "import torch" 2>/dev/null || { echo "$PY lacks torch (apt install python3-torch)" >&2; exit 1; }
-TMP=$(mktemp -d)
-trap 'rm -rf "$TMP"' EXIT
+need_bin mvrl_pong_model
+need_python torch
 CONFIG=experiments/configs/pong_model_benchmark.json
 echo "| run | program | prediction minibatch (s) | reconstruction minibatch (s) | GFLOP/s (prediction, reconstruction) | sgemm 1024 GFLOP/s before, after | share of sgemm | peak RSS (MiB) |"
 echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
@@ -51,6 +46,5 @@ for i in $(seq 1 "$RUNS"); do
   row "$i" "Python PyTorch" "$TMP/py.out" "$TMP/py.time"
   minibatch_sum "$TMP/py.out" >> "$TMP/py.s"
 done
-median() { sort -g "$1" | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 py=$(median "$TMP/py.s"); mv=$(median "$TMP/mv.s")
 awk -v py="$py" -v mv="$mv" 'BEGIN {printf "\nmedian prediction + reconstruction minibatch: Python PyTorch %.2f s, mvrl %.2f s: Python / mvrl = %.2fx\n", py, mv, py / mv}'

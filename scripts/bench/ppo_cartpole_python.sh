@@ -6,20 +6,13 @@
 # Prints one row per run and the ratio of the medians.
 #
 #   scripts/bench/ppo_cartpole_python.sh [RUNS]      (default 3)
-set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/../.."
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 RUNS=${1:-3}
-BIN=${MVRL_BIN:-build/bin}
-PY=${PYTHON:-/usr/bin/python3}
-[[ -x $BIN/mvrl_policy_learning ]] || { echo "no $BIN/mvrl_policy_learning: build mvrl first" >&2; exit 1; }
-"$PY" -c "import torch, numpy" 2>/dev/null || { echo "$PY lacks torch or numpy (apt install python3-torch python3-numpy)" >&2; exit 1; }
-TMP=$(mktemp -d)
-trap 'rm -rf "$TMP"' EXIT
+need_bin mvrl_policy_learning
+need_python torch numpy
 export OMP_NUM_THREADS=1
 echo "| run | program | interactions/s (training) | process wall (s) | peak RSS (MiB) | return |"
 echo "| --- | --- | --- | --- | --- | --- |"
-wall() { awk -F': ' '/Elapsed \(wall clock\)/ {n=split($2,a,":"); s=0; for(k=1;k<=n;k++) s=s*60+a[k]; print s}' "$1"; }
-rss() { awk -F': ' '/Maximum resident/ {printf "%.0f", $2/1024}' "$1"; }
 for i in $(seq 1 "$RUNS"); do
   /usr/bin/time -v "$PY" scripts/bench/python_ppo_cartpole.py --steps 100000 --seed "$i" > "$TMP/py.out" 2> "$TMP/py.time"
   read -r py_ips py_ret < <("$PY" -c "import json,sys; d=json.load(open(sys.argv[1])); print(d['interactions_per_s'], d['last_20_episodes_return'])" "$TMP/py.out")
@@ -31,6 +24,5 @@ for i in $(seq 1 "$RUNS"); do
   echo "| $i | mvrl | $mv_ips | $(wall "$TMP/mv.time") | $(rss "$TMP/mv.time") | $mv_ret (final test episode) |"
   echo "$mv_ips" >> "$TMP/mv.ips"
 done
-median() { sort -g "$1" | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 py=$(median "$TMP/py.ips"); mv=$(median "$TMP/mv.ips")
 awk -v py="$py" -v mv="$mv" 'BEGIN {printf "\nmedian interactions/s: Python PyTorch %d, mvrl %d: mvrl / Python = %.1fx\n", py, mv, mv / py}'

@@ -5,11 +5,10 @@
 # 4 and 64 envs on one thread. Prints steps/s and the ratios.
 #
 #   scripts/bench/vec_env.sh [ENV] [STEPS]     (default cartpole 1000000)
-set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/../.."
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 ENV=${1:-cartpole}
 STEPS=${2:-1000000}
-BIN=${MVRL_BIN:-build/bin}
+need_bin mvrl_env
 echo "| env | envs | single env (steps/s) | multi-view env, 2 views | VecEnv owned | VecEnv in place | in place / owned | in place / single env | peak RSS (MiB) |"
 echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
 for n in 1 4 64; do
