@@ -14,6 +14,7 @@
 #include "algorithms/ddpg_her/ddpg_her_agent.h"
 #include "algorithms/gradient_step.h"
 #include "algorithms/multi_view_model/learner.h"
+#include "algorithms/mv_pt/latent_model.h"
 #include "algorithms/ppo/ppo_agent.h"
 #include "algorithms/trainer_support.h"
 #include "core/config.h"
@@ -347,6 +348,60 @@ TEST_CASE("distributed: a 2-rank run of mvrl_policy_learning resumes exactly, an
   CHECK(log0.find("rank 0 of 2") != std::string::npos);
 }
 
+TEST_CASE("distributed: a 2-rank MV-PT run counts both ranks' steps and resumes exactly", "[distributed][experiment][mv_pt]") {
+  const std::string dir = mvrl_test::temp_dir("mvpt_dp");
+  json c = {{"name", "tiny_mvpt_dp"},
+            {"seeds", {0}},
+            {"threads", 1},
+            {"env",
+             {{"name", "cartpole"},
+              {"views", {{{"name", "original"}, {"type", "identity"}}, {{"name", "noisy"}, {"type", "paper_noisy"}}}}}},
+            {"methods", {"mv-pt"}},
+            {"mv-pt",
+             {{"random_rollouts", 5},
+              {"pretrain_iterations", 2},
+              {"model_iterations", 1},
+              {"model",
+               {{"latent_dim", 4},
+                {"memory_hidden", 16},
+                {"hidden", {16}},
+                {"learner", {{"prediction_minibatches", 2}, {"reconstruction_minibatches", 2}, {"batch", 4}, {"length", 4}}}}},
+              {"ppo", {{"num_envs", 4}, {"horizon", 32}, {"minibatch_size", 64}, {"epochs", 2}, {"anneal_lr", false}}}}},
+            {"total_interactions", 2048},
+            {"checkpoint_every", 256},
+            {"eval", {{"every", 512}, {"episodes", 2}, {"num_envs", 2}}},
+            {"plot", false}};
+  std::ofstream(dir + "/config.json") << c.dump(2);
+  const std::string cfg = dir + "/config.json", run = "/mv-pt/seed_0";
+  auto [a0, a1] = run_two_ranks(cfg + " --out " + dir + "/straight", dir + "/straight");
+  INFO(mvrl_test::read_text(dir + "/straight_0.log") << mvrl_test::read_text(dir + "/straight_1.log"));
+  REQUIRE(a0 == 0);
+  REQUIRE(a1 == 0);
+  const json summary = load_json_file(dir + "/straight" + run + "/summary.json");
+  // Rollouts 0, 2, 4 on rank 0 and 1, 3 on rank 1; PPO's iterations step the run's 4 envs (2 per rank) x 32 steps.
+  const auto rows = mvrl::read_scalars(dir + "/straight" + run + "/scalars.csv");
+  double random = -1;
+  for (const auto& r : rows)
+    if (r.tag == "train/random_interactions") random = r.value;
+  REQUIRE(random > 5 * 8);  // five episodes of Cartpole, each at least 8 steps
+  const int64_t ppo = summary["interactions"].get<int64_t>() - static_cast<int64_t>(random);
+  CHECK(ppo == summary["timing"]["policy_updates"].get<int64_t>() * 4 * 32);
+  CHECK(ppo >= 2048 - static_cast<int64_t>(random));
+  CHECK(std::filesystem::exists(dir + "/straight" + run + "/rank_1/checkpoints"));
+  // Stopped by a signal to rank 0 once rank 1 has checkpointed, then resumed: the same scalars.
+  auto [b0, b1] = run_two_ranks(cfg + " --out " + dir + "/resumed", dir + "/first", dir + "/resumed" + run + "/rank_1/checkpoints");
+  INFO(mvrl_test::read_text(dir + "/first_0.log") << mvrl_test::read_text(dir + "/first_1.log"));
+  REQUIRE(b0 == 130);
+  REQUIRE(b1 == 130);
+  auto [c0, c1] = run_two_ranks("--resume " + dir + "/resumed", dir + "/second");
+  INFO(mvrl_test::read_text(dir + "/second_0.log") << mvrl_test::read_text(dir + "/second_1.log"));
+  REQUIRE(c0 == 0);
+  REQUIRE(c1 == 0);
+  CHECK(mvrl_test::rows_without_wall_time(dir + "/resumed" + run + "/scalars.csv") ==
+        mvrl_test::rows_without_wall_time(dir + "/straight" + run + "/scalars.csv"));
+  CHECK(load_json_file(dir + "/resumed" + run + "/summary.json")["final_eval_return"] == summary["final_eval_return"]);
+}
+
 TEST_CASE("distributed: the torch-optimiser gradient step on 2 ranks with half the batch equals one rank's on all of it",
           "[distributed]") {
   // Two optimisers over two parts of one network, as the multi-view learner steps its memory and views.
@@ -434,6 +489,71 @@ TEST_CASE("distributed: multi-view learners on 2 ranks start from rank 0's model
     moved = std::max(moved, (p0[i] - before[i]).abs().max().item<double>());
   }
   CHECK(moved > 1e-4);
+}
+
+TEST_CASE("distributed: MV-PT's model on 2 ranks pools the scaling over both ranks' data and stays one model",
+          "[distributed][mv_pt]") {
+  const std::vector<Space> views{Space::box({2}, -10.0f, 10.0f), Space::box({3}, -10.0f, 10.0f)};
+  const Space actions = Space::discrete(2);
+  LatentModelOptions o;
+  o.latent_dim = 2;
+  o.memory_hidden = 8;
+  o.hidden = {8};
+  o.correspondence_updates = 2;
+  o.learner.batch = 4;
+  o.learner.length = 3;
+  auto episodes = [&](uint64_t seed, double offset, bool both_views) {
+    torch::manual_seed(seed);
+    EpisodeBuffer b({2, 3}, /*discrete=*/true, 1);
+    for (int e = 0; e < 3; ++e)
+      b.add({{torch::randn({9, 2}) + offset, both_views ? torch::randn({9, 3}) * 2 - offset : torch::Tensor()},
+             torch::randint(0, 2, {8}, torch::kInt64)});
+    b.add({{torch::Tensor(), torch::randn({9, 3})}, torch::randint(0, 2, {8}, torch::kInt64)});  // view 1 alone
+    return b;
+  };
+  const EpisodeBuffer d0 = episodes(3, 1.0, true), d1 = episodes(4, -2.0, true);
+  torch::manual_seed(1);
+  LatentModel m0(o, views, actions);
+  const auto before = m0.model()->parameters();
+  std::vector<torch::Tensor> initial;
+  for (const auto& p : before) initial.push_back(p.detach().clone());
+  torch::manual_seed(2);
+  LatentModel m1(o, views, actions);
+  auto [g0, g1] = connect_pair();
+  auto train = [](LatentModel& m, const EpisodeBuffer& d, std::shared_ptr<DataParallelGroup> g) {
+    m.set_data_parallel(std::move(g));
+    m.set_scaling(d);
+    (void)m.fit(d, 2);
+    return m.correspond(d, 3).updates;
+  };
+  auto other = std::async(std::launch::async, [&, g = g1] { return train(m1, d1, g); });
+  CHECK(train(m0, d0, g0) == 3);
+  CHECK(other.get() == 3);
+  // The scaling is the pooled frames' mean and std, the same on both ranks.
+  for (int64_t v = 0; v < 2; ++v) {
+    std::vector<torch::Tensor> all;
+    for (const auto* d : {&d0, &d1})
+      for (const auto& e : d->episodes())
+        if (e.frames[static_cast<size_t>(v)].defined()) all.push_back(e.frames[static_cast<size_t>(v)]);
+    const torch::Tensor x = torch::cat(all);
+    const torch::Tensor expected = (x - x.mean(0)) / ((x - x.mean(0)).pow(2).mean(0).sqrt() * o.decoder_std);
+    CHECK(torch::allclose(m0.scale(v, x), expected, 1e-4, 1e-4));
+    CHECK(torch::equal(m0.scale(v, x), m1.scale(v, x)));
+  }
+  // One model: identical parameters on both ranks, moved from rank 0's start.
+  const auto p0 = m0.model()->parameters(), p1 = m1.model()->parameters();
+  REQUIRE(p0.size() == p1.size());
+  double moved = 0;
+  for (size_t i = 0; i < p0.size(); ++i) {
+    CHECK(torch::equal(p0[i], p1[i]));
+    moved += (p0[i] - initial[i]).abs().sum().item<double>();
+  }
+  CHECK(moved > 0);
+  // A minibatch that does not split over the ranks is refused by name.
+  LatentModelOptions odd = o;
+  odd.learner.batch = 3;
+  LatentModel m3(odd, views, actions);
+  MVRL_REQUIRE_THROWS_CONTAINING(m3.set_data_parallel(g0), "model.learner.batch: 3 does not split over WORLD_SIZE=2");
 }
 
 TEST_CASE("distributed: DDPG+HER on 2 ranks keeps identical networks and normalisers and counts both ranks' steps",

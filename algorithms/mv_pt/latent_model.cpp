@@ -4,6 +4,7 @@
 
 #include "algorithms/gradient_step.h"
 #include "algorithms/policy_export.h"
+#include "core/distributed.h"
 #include "core/progress.h"
 #include "models/mlp_vae.h"
 
@@ -54,7 +55,38 @@ LatentModel::LatentModel(const LatentModelOptions& options, const std::vector<Sp
                                                            torch::optim::AdamOptions(options.correspondence_lr));
 }
 
+void LatentModel::set_data_parallel(std::shared_ptr<DataParallelGroup> group) {
+  group_ = group && group->world_size() > 1 ? std::move(group) : nullptr;
+  if (group_ && options_.learner.batch % group_->world_size() != 0)
+    throw ConfigError("model.learner.batch: " + std::to_string(options_.learner.batch) + " does not split over WORLD_SIZE=" +
+                      std::to_string(group_->world_size()) + " data-parallel ranks");
+  learner_->set_data_parallel(group_);
+}
+
 void LatentModel::set_scaling(const EpisodeBuffer& buffer) {
+  if (group_) {
+    // Every rank's frames pooled: counts, sums and sums of squares in float64, one all-reduce per view.
+    for (int64_t v = 0; v < num_views(); ++v) {
+      const int64_t d = mean_[static_cast<size_t>(v)].size(0);
+      torch::Tensor stats = torch::zeros({1 + 2 * d}, torch::kFloat64);
+      for (const auto& e : buffer.episodes()) {
+        const torch::Tensor& f = e.frames[static_cast<size_t>(v)];
+        if (!f.defined()) continue;
+        const torch::Tensor x = f.reshape({f.size(0), d}).to(torch::kFloat64);
+        stats[0] += static_cast<double>(x.size(0));
+        stats.narrow(0, 1, d) += x.sum(0);
+        stats.narrow(0, 1 + d, d) += x.pow(2).sum(0);
+      }
+      group_->all_reduce_sum(stats, "the frames' statistics for the model's scaling");
+      const double n = stats[0].item<double>();
+      if (n == 0) continue;
+      const torch::Tensor mean = stats.narrow(0, 1, d) / n;
+      const torch::Tensor sd = (stats.narrow(0, 1 + d, d) / n - mean.pow(2)).clamp_min(0).sqrt().to(torch::kFloat32);
+      mean_[static_cast<size_t>(v)] = mean.to(torch::kFloat32);
+      std_[static_cast<size_t>(v)] = torch::where(sd > 1e-6, sd, torch::ones_like(sd));
+    }
+    return;
+  }
   for (int64_t v = 0; v < num_views(); ++v) {
     std::vector<torch::Tensor> all;
     for (const auto& e : buffer.episodes())
@@ -195,7 +227,10 @@ void LatentTracker::load(CheckpointReader& ckpt, const std::string& prefix) {
 
 ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
   ModelStats mean;
-  const MultiViewSource source = [&](int64_t batch, int64_t length) {
+  // Data-parallel: each rank draws its share of every minibatch from its own data (averaged gradients: the pooled batch).
+  const int64_t world = group_ ? group_->world_size() : 1;
+  const MultiViewSource source = [&](int64_t full_batch, int64_t length) {
+    const int64_t batch = full_batch / world;
     const SequenceBatch b = buffer.sample(batch, length);
     MultiViewBatch out;
     for (int64_t v = 0; v < num_views(); ++v) {
@@ -233,15 +268,18 @@ LatentModel::CorrespondenceStats LatentModel::correspond(const EpisodeBuffer& bu
   for (int64_t u = 0; u < updates && correspondence_; ++u) {
     torch::Tensor loss = torch::zeros({});
     for (int64_t v = 1; v < num_views(); ++v) {
-      auto [x0, xv] = buffer.sample_corresponding(options_.learner.batch * options_.learner.length, 0, v);
-      if (!x0.defined()) continue;
+      auto [x0, xv] = buffer.sample_corresponding(
+          options_.learner.batch / (group_ ? group_->world_size() : 1) * options_.learner.length, 0, v);
+      // Data-parallel: a term only where every rank has frames for it (the averaged gradients must match).
+      const bool have = x0.defined();
+      if (group_ ? group_->any(!have, "whether a rank lacks corresponding frames") : !have) continue;
       const torch::Tensor mu = model_->encode(v, scale(v, xv)).mean;
       loss = loss + (mu - infer(0, x0)).pow(2).sum(-1).mean();
     }
     if (!loss.requires_grad()) break;
     total += loss.item<double>();
     ++done;
-    gradient_step(*correspondence_, loss, correspondence_params_, GradientClip{});
+    gradient_step(*correspondence_, loss, correspondence_params_, GradientClip{}, group_.get());
   }
   return {done ? total / static_cast<double>(updates) : 0.0, done};
 }

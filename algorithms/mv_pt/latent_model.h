@@ -103,6 +103,13 @@ class LatentModel {
   // Fixes the per-view scaling from the buffer's data (views without data
   // keep mean 0, std 1). Call once, before the first fit().
   void set_scaling(const EpisodeBuffer& buffer);
+  // Data-parallel (one LatentModel per rank, each with its own buffer):
+  // rank 0's parameters on every rank now; from then on every gradient
+  // step averages the ranks' gradients (the learner's and the
+  // correspondence steps), set_scaling pools every rank's frames, and the
+  // ranks agree on which correspondence terms they take. Every rank must
+  // call fit() and correspond() alike.
+  void set_data_parallel(std::shared_ptr<DataParallelGroup> group);
   torch::Tensor scale(int64_t view, const torch::Tensor& obs) const;    // raw -> model space
   torch::Tensor unscale(int64_t view, const torch::Tensor& x) const;    // model space -> raw
 
@@ -166,6 +173,7 @@ class LatentModel {
   std::unique_ptr<torch::optim::Adam> correspondence_;
   std::vector<torch::Tensor> correspondence_params_;
   std::vector<torch::Tensor> mean_, std_;
+  std::shared_ptr<DataParallelGroup> group_;
 };
 
 }  // namespace mvrl

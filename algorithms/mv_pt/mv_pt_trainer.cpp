@@ -16,6 +16,11 @@
 //   policy acts in that view; "policy": it acts in the policy view while
 //   the other view is recorded alongside.
 // interactions() counts every env step: random rollouts and PPO's.
+// Data-parallel (WORLD_SIZE > 1, as DD-PPO): each rank gathers its share of
+// the random rollouts (rollouts r, r + W, ...), steps its own PPO envs and
+// target episodes into its own data, and fits the one model on it (each
+// rank draws 1/W of every minibatch; gradients averaged); every count is
+// the sum over ranks, so interactions() is the run's on every rank.
 #include <chrono>
 
 #include "algorithms/mv_pt/latent_model.h"
@@ -24,6 +29,7 @@
 #include "algorithms/policy_export.h"
 #include "algorithms/ppo/ppo_agent.h"
 #include "algorithms/trainer.h"
+#include "core/distributed.h"
 
 namespace mvrl {
 
@@ -97,6 +103,14 @@ class MvPtTrainer : public Trainer {
                 probe_->action_space().dim()),
         model_(c.model, probe_->view_spaces(), probe_->action_space()),
         train_tracker_(model_, c.policy_view), test_tracker_(model_, c.policy_view) {
+    if (const auto group = data_parallel_group(); group && group->world_size() > 1) {
+      group_ = group;
+      if (c.random_rollouts < group->world_size() || (c.other_rollouts() > 0 && c.other_rollouts() < group->world_size()))
+        throw ConfigError("mv-pt.random_rollouts: " + std::to_string(c.random_rollouts) + " (and target_rollouts " +
+                          std::to_string(c.other_rollouts()) + ") must be at least WORLD_SIZE=" +
+                          std::to_string(group->world_size()) + ": every rank gathers its share");
+      model_.set_data_parallel(group);
+    }
     auto vec = std::make_unique<VecEnv>(
         [this] {
           // The policy acts on the policy view either way (infer prefers it).
@@ -104,7 +118,8 @@ class MvPtTrainer : public Trainer {
                                                    ? ViewSchedule::all()
                                                    : ViewSchedule::fixed(static_cast<int>(c_.policy_view)));
         },
-        static_cast<int>(c.ppo.num_envs), ctx.env.threads);
+        // Data-parallel: this rank's shard of the run's envs, as DD-PPO (read_ppo_config checks they split).
+        static_cast<int>(c.ppo.num_envs / (group_ ? group_->world_size() : 1)), ctx.env.threads);
     recorder_ = std::make_unique<EpisodeRecorder>(vec->num_envs(), vec->num_views());
     auto adapter = ObservationAdapter::function(
         [this](const VecObs& obs) { return active_->infer(obs, training_ && c_.sample_latent()); },
@@ -135,7 +150,10 @@ class MvPtTrainer : public Trainer {
   // transitions the model holds of it (its random rollouts, target episodes).
   std::vector<int64_t> view_interactions(int num_views) const override {
     std::vector<int64_t> n;
-    for (int v = 0; v < num_views; ++v) n.push_back(v == c_.policy_view ? interactions_ : buffer_.transitions(v));
+    for (int v = 0; v < num_views; ++v)
+      n.push_back(v == c_.policy_view ? interactions_
+                  : group_            ? (static_cast<size_t>(v) < view_totals_.size() ? view_totals_[static_cast<size_t>(v)] : 0)
+                                      : buffer_.transitions(v));
     return n;
   }
 
@@ -143,8 +161,13 @@ class MvPtTrainer : public Trainer {
     using clock = std::chrono::steady_clock;
     if (!started_) {
       const auto t0 = clock::now();
-      random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
-                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts), buffer_);
+      const int64_t world = group_ ? group_->world_size() : 1, rank = group_ ? group_->rank() : 0;
+      auto share = [&](int64_t n) { return n / world + (rank < n % world ? 1 : 0); };  // rollouts rank, rank + W, ...
+      random_steps_ = gather_random_rollouts(ctx_.env, share(c_.random_rollouts), share(c_.other_rollouts()),
+                                             c_.policy_view,
+                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts, static_cast<uint64_t>(rank)),
+                                             buffer_);
+      if (group_) random_steps_ = static_cast<int64_t>(group_->sum(static_cast<double>(random_steps_), "the random rollouts' steps"));
       interactions_ += random_steps_;
       const auto t1 = clock::now();
       model_.set_scaling(buffer_);
@@ -153,13 +176,17 @@ class MvPtTrainer : public Trainer {
       model_seconds_ += std::chrono::duration<double>(clock::now() - t1).count();
       log.write(interactions_, "train/random_interactions", static_cast<double>(random_steps_));
       started_ = true;
+      count_view_data();
     }
     while (interactions_ < target) {
       training_ = true;
       interactions_ += agent_->iterate(log, interactions_);
       training_ = false;
       const bool frozen = c_.freeze_model_at > 0 && interactions_ >= c_.freeze_model_at;
-      if (frozen && !c_.align_after_freeze) continue;
+      if (frozen && !c_.align_after_freeze) {
+        count_view_data();
+        continue;
+      }
       if (!target_envs_.empty()) interactions_ += record_target_episodes(log);
       const auto t0 = clock::now();
       if (frozen) {
@@ -170,6 +197,7 @@ class MvPtTrainer : public Trainer {
         log_model(log, model_.fit(buffer_, c_.model_iterations));
       }
       model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
+      count_view_data();
     }
   }
 
@@ -177,8 +205,9 @@ class MvPtTrainer : public Trainer {
 
   json timing() const override {
     const double policy_s = agent_->rollout_seconds() + agent_->update_seconds();
-    std::vector<int64_t> data;  // transitions the model can train on, per view
+    std::vector<int64_t> data;  // transitions the model can train on, per view (all ranks')
     for (int64_t v = 0; v < buffer_.num_views(); ++v) data.push_back(buffer_.transitions(v));
+    if (group_ && view_totals_.size() == data.size()) data = view_totals_;
     return {{"random_rollout_s", random_seconds_},
             {"model_data_transitions", data},
             {"rollout_s", agent_->rollout_seconds()},
@@ -208,6 +237,7 @@ class MvPtTrainer : public Trainer {
     model_.save(ckpt, "mvm.");
     buffer_.save(ckpt, "data.");
     train_tracker_.save(ckpt, "tracker.");
+    if (group_) ckpt.add_tensor("data_parallel.view_totals", torch::tensor(view_totals_, torch::kInt64));
   }
 
   void load(CheckpointReader& ckpt) override {
@@ -221,6 +251,11 @@ class MvPtTrainer : public Trainer {
     model_.load(ckpt, "mvm.");
     buffer_.load(ckpt, "data.");
     train_tracker_.load(ckpt, "tracker.");
+    view_totals_.clear();
+    if (group_ && ckpt.has_tensor("data_parallel.view_totals")) {
+      const torch::Tensor t = ckpt.tensor("data_parallel.view_totals");
+      for (int64_t v = 0; v < t.numel(); ++v) view_totals_.push_back(t[v].item<int64_t>());
+    }
     recorder_->clear();
   }
 
@@ -233,7 +268,10 @@ class MvPtTrainer : public Trainer {
     for (size_t k = 0; k < target_envs_.size(); ++k) {
       VecEnv& env = *target_envs_[k];
       EpisodeRecorder recorder(env.num_envs(), env.num_views());
-      VecObs obs = env.reset(derive_seed(ctx_.seed, RngStream::kEpisodeResets, static_cast<uint64_t>(target_calls_) * 64 + k));
+      // Rank r > 0 (data-parallel) resets from seeds of its own, past every single-process call's.
+      const uint64_t rank = group_ ? static_cast<uint64_t>(group_->rank()) : 0;
+      VecObs obs = env.reset(derive_seed(ctx_.seed, RngStream::kEpisodeResets,
+                                         static_cast<uint64_t>(target_calls_) * 64 + k + (rank << 32)));
       int64_t episodes = 0;
       test_policy_->episode_start(torch::ones({env.num_envs()}, torch::kBool));
       while (episodes < c_.target_policy_episodes) {
@@ -249,9 +287,20 @@ class MvPtTrainer : public Trainer {
       }
     }
     ++target_calls_;
+    if (group_) steps = static_cast<int64_t>(group_->sum(static_cast<double>(steps), "the target episodes' steps"));
     target_steps_ += steps;
     log.write(interactions_ + steps, "train/target_policy_interactions", static_cast<double>(target_steps_));
     return steps;
+  }
+
+  // Data-parallel: every view's transitions in all ranks' data (the ranks are in step here).
+  void count_view_data() {
+    if (!group_) return;
+    torch::Tensor n = torch::zeros({buffer_.num_views()}, torch::kFloat64);
+    for (int64_t v = 0; v < buffer_.num_views(); ++v) n[v] = static_cast<double>(buffer_.transitions(v));
+    group_->all_reduce_sum(n, "the model data's transitions per view");
+    view_totals_.clear();
+    for (int64_t v = 0; v < buffer_.num_views(); ++v) view_totals_.push_back(static_cast<int64_t>(n[v].item<double>()));
   }
 
   void log_model(ScalarWriter& log, const ModelStats& stats) {
@@ -272,6 +321,8 @@ class MvPtTrainer : public Trainer {
   std::unique_ptr<PpoAgent> agent_;
   std::vector<std::unique_ptr<VecEnv>> target_envs_;  // one per other view (target_policy_episodes > 0)
   int64_t target_calls_ = 0, target_steps_ = 0;
+  std::shared_ptr<DataParallelGroup> group_;  // data-parallel ranks (null: one process)
+  std::vector<int64_t> view_totals_;          // data-parallel: count_view_data()
   bool started_ = false;
   bool training_ = false;  // inside a PPO iteration (collection and update), not a test episode
   int64_t interactions_ = 0, random_steps_ = 0;
