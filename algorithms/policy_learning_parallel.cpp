@@ -12,18 +12,18 @@ namespace fs = std::filesystem;
 
 // Data-parallel training runs the PPO agents of "ppo" and "mv-mf" (DD-PPO,
 // PpoAgent::set_data_parallel), the DDPG+HER agents of "ddpg-her" and
-// "mv-mf-ddpg-her" (DdpgHerAgent::set_data_parallel), and MV-PT (its PPO
-// agent, and its model fits: LatentModel::set_data_parallel).
+// "mv-mf-ddpg-her" (DdpgHerAgent::set_data_parallel), and MV-PT with either
+// (its agent, and its model fits: LatentModel::set_data_parallel).
 void check_data_parallel(const Experiment& x, const ExperimentArgs& args, const DistributedOptions& dist) {
   const std::string world = "WORLD_SIZE=" + std::to_string(dist.world_size);
   if (args.jobs > 1)
     throw std::invalid_argument("--jobs runs separate runs as processes; " + world +
                                 " makes processes ranks of one run: use one or the other");
   for (const auto& m : x.methods)
-    if (m != "ppo" && m != "mv-mf" && m != "ddpg-her" && m != "mv-mf-ddpg-her" && m != "mv-pt")
+    if (m != "ppo" && m != "mv-mf" && m != "ddpg-her" && m != "mv-mf-ddpg-her" && m != "mv-pt" && m != "mv-pt-ddpg-her")
       throw std::invalid_argument("methods: \"" + m + "\" has no data-parallel training (" + world +
-                                  "); it runs \"ppo\", \"mv-mf\", \"ddpg-her\", \"mv-mf-ddpg-her\" and "
-                                  "\"mv-pt\" (--set 'methods=[\"ppo\"]')");
+                                  "); it runs \"ppo\", \"mv-mf\", \"ddpg-her\", \"mv-mf-ddpg-her\", \"mv-pt\" and "
+                                  "\"mv-pt-ddpg-her\" (--set 'methods=[\"ppo\"]')");
 }
 
 // A data-parallel rank > 0: the same runs as rank 0, in lockstep with it

@@ -17,6 +17,7 @@
 #include "algorithms/mv_pt/latent_model.h"
 #include "algorithms/ppo/ppo_agent.h"
 #include "algorithms/trainer_support.h"
+#include "core/checkpoint.h"
 #include "core/config.h"
 #include "core/distributed.h"
 #include "core/scalars.h"
@@ -400,6 +401,69 @@ TEST_CASE("distributed: a 2-rank MV-PT run counts both ranks' steps and resumes 
   CHECK(mvrl_test::rows_without_wall_time(dir + "/resumed" + run + "/scalars.csv") ==
         mvrl_test::rows_without_wall_time(dir + "/straight" + run + "/scalars.csv"));
   CHECK(load_json_file(dir + "/resumed" + run + "/summary.json")["final_eval_return"] == summary["final_eval_return"]);
+}
+
+TEST_CASE("distributed: a 2-rank MV-PT run with DDPG+HER counts both ranks' steps and keeps one model",
+          "[distributed][experiment][mv_pt]") {
+  const std::string dir = mvrl_test::temp_dir("mvpt_ddpg_dp");
+  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/parking_mvpt.json");
+  c["seeds"] = {0};
+  c["total_interactions"] = 600;
+  c["checkpoint_every"] = 200;
+  c["eval"] = {{"every", 600}, {"episodes", 2}, {"num_envs", 2}};
+  c["plot"] = false;
+  json& m = c["mv-pt-ddpg-her"];
+  m["random_rollouts"] = 3;  // rank 0 gathers rollouts 0 and 2, rank 1 rollout 1
+  m["target_rollouts"] = 3;
+  m["pretrain_iterations"] = 2;
+  m["model_iterations"] = 1;
+  m["model_every"] = 100;
+  m["model"]["hidden"] = {16};
+  m["model"]["memory_hidden"] = 16;
+  m["model"]["correspondence_updates"] = 2;
+  m["model"]["learner"]["batch"] = 4;
+  m["model"]["learner"]["length"] = 4;
+  m["model"]["learner"]["prediction_minibatches"] = 2;
+  m["model"]["learner"]["reconstruction_minibatches"] = 2;
+  m["ddpg-her"]["hidden"] = {16, 16};
+  m["ddpg-her"]["batch_size"] = 16;
+  m["ddpg-her"]["steps_per_cycle"] = 10;
+  std::ofstream(dir + "/config.json") << c.dump(2);
+  const std::string run = "/mv-pt-ddpg-her/seed_0";
+  auto [a0, a1] = run_two_ranks(dir + "/config.json --out " + dir + "/two", dir + "/two");
+  INFO(mvrl_test::read_text(dir + "/two_0.log") << mvrl_test::read_text(dir + "/two_1.log"));
+  REQUIRE(a0 == 0);
+  REQUIRE(a1 == 0);
+  const json summary = load_json_file(dir + "/two" + run + "/summary.json");
+  double random = -1;
+  for (const auto& r : mvrl::read_scalars(dir + "/two" + run + "/scalars.csv"))
+    if (r.tag == "train/random_interactions") random = r.value;
+  // Three Parking episodes of at most 100 steps over both ranks; then cycles of 10 steps x 1 env x 2 ranks.
+  CHECK(random >= 3);
+  CHECK(random <= 300);
+  CHECK((summary["interactions"].get<int64_t>() - static_cast<int64_t>(random)) % 20 == 0);
+  // The model's scaling is pooled over both ranks' rollouts: the same in both ranks' last checkpoints.
+  const std::string last = "/checkpoints/ckpt_" + std::to_string(summary["interactions"].get<int64_t>()) + ".pt";
+  REQUIRE(std::filesystem::exists(dir + "/two" + run + last));
+  REQUIRE(std::filesystem::exists(dir + "/two" + run + "/rank_1" + last));
+  CheckpointReader r0(dir + "/two" + run + last), r1(dir + "/two" + run + "/rank_1" + last);
+  for (const char* t : {"mvm.mean.0", "mvm.std.0", "mvm.mean.1", "mvm.std.1"}) CHECK(torch::equal(r0.tensor(t), r1.tensor(t)));
+  // The noisy view's model data is the random rollouts' alone, of both ranks: one transition per step.
+  const json views = summary["timing"]["model_data_transitions"];
+  INFO(views.dump());
+  CHECK(views[1].get<double>() == random);
+}
+
+TEST_CASE("distributed: an executable without data-parallel training refuses WORLD_SIZE > 1 by name", "[distributed]") {
+  const std::string dir = mvrl_test::temp_dir("no_dp");
+  const int rc = shell("WORLD_SIZE=2 RANK=0 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(next_port()) + " " +
+                       std::string(MVRL_BIN_DIR) + "/mvrl_model_based " + std::string(MVRL_SOURCE_DIR) +
+                       "/experiments/configs/table1_quick.json --check > " + dir + "/log 2>&1");
+  const std::string log = mvrl_test::read_text(dir + "/log");
+  INFO(log);
+  CHECK(rc == 2);
+  CHECK(log.find("mvrl_model_based: WORLD_SIZE=2: the model-based methods have no data-parallel training") !=
+        std::string::npos);
 }
 
 TEST_CASE("distributed: the torch-optimiser gradient step on 2 ranks with half the batch equals one rank's on all of it",

@@ -18,6 +18,7 @@
 #include "algorithms/mv_pt/random_rollouts.h"
 #include "algorithms/trainer.h"
 #include "algorithms/trainer_support.h"
+#include "core/distributed.h"
 
 namespace mvrl {
 
@@ -52,6 +53,10 @@ class MvPtDdpgHerTrainer : public Trainer {
     for (const auto& s : parts_) part_dims_.push_back(s.flat_size());
     action_dim_ = vec->action_space().flat_size();
     model_ = std::make_unique<LatentModel>(c.model, parts_, vec->action_space());
+    if (const auto group = data_parallel_group(); group && group->world_size() > 1) {
+      group_ = group;
+      model_->set_data_parallel(group);  // before the agent's own broadcast, in the same order on every rank
+    }
     auto adapter = ObservationAdapter::function(
         [this](const VecObs& obs) { return model_->infer(obs, c_.policy_view, training_ && c_.sample_latent()); },
         model_->latent_dim());
@@ -70,7 +75,9 @@ class MvPtDdpgHerTrainer : public Trainer {
   std::vector<int64_t> view_interactions(int num_views) const override {
     std::vector<int64_t> n;
     for (int v = 0; v < num_views; ++v)
-      n.push_back(v == c_.policy_view ? interactions_ : data_ ? data_->transitions(v) : 0);
+      n.push_back(v == c_.policy_view                             ? interactions_
+                  : static_cast<size_t>(v) < data_totals_.size() ? data_totals_[static_cast<size_t>(v)]
+                                                                    : 0);
     return n;
   }
 
@@ -82,10 +89,13 @@ class MvPtDdpgHerTrainer : public Trainer {
       auto probe = make_multi_view_env(ctx_.env, ViewSchedule::all());
       for (const auto& s : probe->view_spaces()) full_dims.push_back(s.flat_size());
       EpisodeBuffer full(full_dims, false, action_dim_);
+      const uint64_t rank = group_ ? static_cast<uint64_t>(group_->rank()) : 0;
       random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
-                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts), full);
+                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts, rank), full,
+                                             group_.get());
       interactions_ += random_steps_;
       data_ = std::make_unique<EpisodeBuffer>(observation_parts(full, part_dims_, action_dim_));
+      data_totals_ = transitions_per_view(*data_, group_.get());
       const auto t1 = clock::now();
       model_->set_scaling(*data_);
       log_model(log, model_->fit(*data_, c_.pretrain_iterations));
@@ -99,6 +109,7 @@ class MvPtDdpgHerTrainer : public Trainer {
       const int64_t before = interactions_;
       interactions_ += agent_->iterate(log, interactions_);
       training_ = false;
+      if (group_) data_totals_ = transitions_per_view(*data_, group_.get());  // the ranks are in step here
       // A refit whenever the count passes a multiple of model_every (a pure
       // function of the count, so a resumed run refits where the first did).
       const bool refit = c_.model_every == 0 || interactions_ / c_.model_every > before / c_.model_every;
@@ -120,6 +131,7 @@ class MvPtDdpgHerTrainer : public Trainer {
     t["random_interactions"] = random_steps_;
     std::vector<int64_t> data;  // transitions the model can train on, per view
     for (int64_t v = 0; v < static_cast<int64_t>(part_dims_.size()); ++v) data.push_back(data_ ? data_->transitions(v) : 0);
+    if (group_ && data_totals_.size() == data.size()) data = data_totals_;  // every rank's
     t["model_data_transitions"] = data;
     t["replay_row_dim"] = agent_->buffer().obs_dim();
     return t;
@@ -132,6 +144,7 @@ class MvPtDdpgHerTrainer : public Trainer {
     agent_->save(ckpt, "agent.");
     model_->save(ckpt, "mvm.");
     if (data_) data_->save(ckpt, "data.");
+    if (group_ && !data_totals_.empty()) ckpt.add_tensor("data_totals", torch::tensor(data_totals_, torch::kInt64));
   }
 
   void load(CheckpointReader& ckpt) override {
@@ -143,6 +156,14 @@ class MvPtDdpgHerTrainer : public Trainer {
     if (started_) {
       data_ = std::make_unique<EpisodeBuffer>(part_dims_, false, action_dim_);
       data_->load(ckpt, "data.");
+      data_totals_.clear();
+      // One process (its checkpoints hold no counts): its own data.
+      if (ckpt.has_tensor("data_totals")) {
+        const torch::Tensor t = ckpt.tensor("data_totals");
+        for (int64_t v = 0; v < t.numel(); ++v) data_totals_.push_back(t[v].item<int64_t>());
+      } else {
+        for (int64_t v = 0; v < data_->num_views(); ++v) data_totals_.push_back(data_->transitions(v));
+      }
     }
   }
 
@@ -174,6 +195,8 @@ class MvPtDdpgHerTrainer : public Trainer {
   bool training_ = false;
   int64_t interactions_ = 0, random_steps_ = 0;
   double random_seconds_ = 0, model_seconds_ = 0;
+  std::shared_ptr<DataParallelGroup> group_;  // data-parallel ranks (null: one process)
+  std::vector<int64_t> data_totals_;          // each view's transitions in the model data, over every rank
 };
 
 }  // namespace

@@ -105,10 +105,6 @@ class MvPtTrainer : public Trainer {
         train_tracker_(model_, c.policy_view), test_tracker_(model_, c.policy_view) {
     if (const auto group = data_parallel_group(); group && group->world_size() > 1) {
       group_ = group;
-      if (c.random_rollouts < group->world_size() || (c.other_rollouts() > 0 && c.other_rollouts() < group->world_size()))
-        throw ConfigError("mv-pt.random_rollouts: " + std::to_string(c.random_rollouts) + " (and target_rollouts " +
-                          std::to_string(c.other_rollouts()) + ") must be at least WORLD_SIZE=" +
-                          std::to_string(group->world_size()) + ": every rank gathers its share");
       model_.set_data_parallel(group);
     }
     auto vec = std::make_unique<VecEnv>(
@@ -161,13 +157,10 @@ class MvPtTrainer : public Trainer {
     using clock = std::chrono::steady_clock;
     if (!started_) {
       const auto t0 = clock::now();
-      const int64_t world = group_ ? group_->world_size() : 1, rank = group_ ? group_->rank() : 0;
-      auto share = [&](int64_t n) { return n / world + (rank < n % world ? 1 : 0); };  // rollouts rank, rank + W, ...
-      random_steps_ = gather_random_rollouts(ctx_.env, share(c_.random_rollouts), share(c_.other_rollouts()),
-                                             c_.policy_view,
-                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts, static_cast<uint64_t>(rank)),
-                                             buffer_);
-      if (group_) random_steps_ = static_cast<int64_t>(group_->sum(static_cast<double>(random_steps_), "the random rollouts' steps"));
+      const uint64_t rank = group_ ? static_cast<uint64_t>(group_->rank()) : 0;
+      random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
+                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts, rank), buffer_,
+                                             group_.get());
       interactions_ += random_steps_;
       const auto t1 = clock::now();
       model_.set_scaling(buffer_);
@@ -295,12 +288,7 @@ class MvPtTrainer : public Trainer {
 
   // Data-parallel: every view's transitions in all ranks' data (the ranks are in step here).
   void count_view_data() {
-    if (!group_) return;
-    torch::Tensor n = torch::zeros({buffer_.num_views()}, torch::kFloat64);
-    for (int64_t v = 0; v < buffer_.num_views(); ++v) n[v] = static_cast<double>(buffer_.transitions(v));
-    group_->all_reduce_sum(n, "the model data's transitions per view");
-    view_totals_.clear();
-    for (int64_t v = 0; v < buffer_.num_views(); ++v) view_totals_.push_back(static_cast<int64_t>(n[v].item<double>()));
+    if (group_) view_totals_ = transitions_per_view(buffer_, group_.get());
   }
 
   void log_model(ScalarWriter& log, const ModelStats& stats) {
@@ -343,6 +331,18 @@ MvPtSettings read_mv_pt_settings(ConfigReader& section, const EnvConfig& env) {
   auto model = section.object_or_empty("model");
   c.model = read_latent_model_options(model);
   model.finish();
+  // Data-parallel: every rank gathers its share of the random rollouts, and fits on its own data.
+  if (const auto group = data_parallel_group(); group && group->world_size() > 1) {
+    const int64_t world = group->world_size();
+    if (c.random_rollouts < world)
+      section.fail("random_rollouts", "must be at least WORLD_SIZE=" + std::to_string(world) +
+                                          " (every data-parallel rank gathers its share), got " +
+                                          std::to_string(c.random_rollouts));
+    if (c.other_rollouts() > 0 && c.other_rollouts() < world)
+      section.fail("target_rollouts", "must be 0 or at least WORLD_SIZE=" + std::to_string(world) +
+                                          " (every data-parallel rank gathers its share), got " +
+                                          std::to_string(c.other_rollouts()));
+  }
   if (env.schedule.dropout > 0 || env.schedule.kind != ViewSchedule::Kind::All)
     section.fail("policy_view", "mv-pt trains its policy in one view; give the env the schedule \"all\" without "
                                 "dropout (test schedules come from the evaluation)");

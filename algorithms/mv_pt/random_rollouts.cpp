@@ -3,12 +3,16 @@
 #include <algorithm>
 
 #include "algorithms/policy.h"
+#include "core/distributed.h"
 #include "core/progress.h"
 
 namespace mvrl {
 
-int64_t gather_random_rollouts(const EnvConfig& env, int64_t policy_episodes, int64_t other_episodes,
-                               int64_t policy_view, uint64_t seed, EpisodeBuffer& buffer) {
+int64_t gather_random_rollouts(const EnvConfig& env, int64_t all_policy_episodes, int64_t all_other_episodes,
+                               int64_t policy_view, uint64_t seed, EpisodeBuffer& buffer, DataParallelGroup* group) {
+  const int64_t world = group ? group->world_size() : 1, rank = group ? group->rank() : 0;
+  auto share = [&](int64_t n) { return n / world + (rank < n % world ? 1 : 0); };
+  const int64_t policy_episodes = share(all_policy_episodes), other_episodes = share(all_other_episodes);
   torch::NoGradGuard no_grad;
   VecEnv vec([&env] { return make_multi_view_env(env, ViewSchedule::all()); }, 1, 1);
   RandomPolicy policy(vec.action_space());
@@ -33,7 +37,17 @@ int64_t gather_random_rollouts(const EnvConfig& env, int64_t policy_episodes, in
     }
     obs = std::move(s.obs);
   }
-  return steps;
+  return group ? static_cast<int64_t>(group->sum(static_cast<double>(steps), "the random rollouts' steps")) : steps;
+}
+
+std::vector<int64_t> transitions_per_view(const EpisodeBuffer& buffer, DataParallelGroup* group) {
+  std::vector<int64_t> out;
+  for (int64_t v = 0; v < buffer.num_views(); ++v) out.push_back(buffer.transitions(v));
+  if (!group) return out;
+  torch::Tensor n = torch::tensor(out, torch::kFloat64);
+  group->all_reduce_sum(n, "the model data's transitions per view");
+  for (size_t v = 0; v < out.size(); ++v) out[v] = static_cast<int64_t>(n[static_cast<int64_t>(v)].item<double>());
+  return out;
 }
 
 }  // namespace mvrl

@@ -6,14 +6,24 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "algorithms/mv_pt/episode_buffer.h"
 #include "envs/registry.h"
 
 namespace mvrl {
 
-// Returns the environment interactions used.
+class DataParallelGroup;
+
+// Returns the environment interactions used. Data-parallel (`group`): this
+// rank gathers its share, rollouts rank, rank + W, ... of each count (the
+// caller derives `seed` per rank), and the return is every rank's sum.
 int64_t gather_random_rollouts(const EnvConfig& env, int64_t policy_episodes, int64_t other_episodes,
-                               int64_t policy_view, uint64_t seed, EpisodeBuffer& buffer);
+                               int64_t policy_view, uint64_t seed, EpisodeBuffer& buffer,
+                               DataParallelGroup* group = nullptr);
+
+// Each view's transitions in `buffer`, summed over the data-parallel ranks
+// when `group` is given (a collective: every rank calls it at the same point).
+std::vector<int64_t> transitions_per_view(const EpisodeBuffer& buffer, DataParallelGroup* group);
 
 }  // namespace mvrl
