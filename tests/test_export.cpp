@@ -4,6 +4,9 @@
 // view and MV-MF with DDPG+HER on Parking.
 #include <catch2/catch.hpp>
 
+#include <filesystem>
+#include <optional>
+
 #include <torch/script.h>
 
 #include "algorithms/policy_export.h"
@@ -18,8 +21,10 @@ using namespace mvrl;
 
 namespace {
 
-std::string train(const std::string& config, const std::string& methods, int64_t interactions, const std::string& dir) {
+std::string train(const std::string& config, const std::string& methods, int64_t interactions, const std::string& dir,
+                  const json& patch = json::object()) {
   json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/" + config);
+  c.merge_patch(patch);
   c["methods"] = json::parse(methods);
   c["seeds"] = {0};
   c["total_interactions"] = interactions;
@@ -34,15 +39,17 @@ std::string train(const std::string& config, const std::string& methods, int64_t
   return args.out;
 }
 
-// Steps the run's test env with the policy and checks the script's action at every step.
-void check_round_trip(const std::string& root, const std::string& method, int view, const std::string& file) {
+// Steps the run's test env with the policy and checks the script's action at
+// every step; `schedule` replaces the method's own test schedule for `view`.
+void check_round_trip(const std::string& root, const std::string& method, int view, const std::string& file,
+                      const std::optional<ViewSchedule>& schedule = std::nullopt) {
   TrainedRun run = load_trained_run(find_run_dir(root, method));
   auto probe = make_multi_view_env(run.env);
   Policy& policy = run.trainer->policy_for_view(view);
   export_policy(policy, probe->view_spaces(), probe->action_space(), run.env.view_names, file);
   torch::jit::Module script = torch::jit::load(file);
   CHECK(script.attr("discrete_actions").toBool() == probe->action_space().is_discrete());
-  VecEnv vec([&] { return make_multi_view_env(run.env, run.trainer->eval_schedule(view)); }, 3);
+  VecEnv vec([&] { return make_multi_view_env(run.env, schedule ? *schedule : run.trainer->eval_schedule(view)); }, 3);
   VecObs obs = vec.reset(11);
   torch::NoGradGuard no_grad;
   for (int t = 0; t < 60; ++t) {
@@ -81,6 +88,17 @@ TEST_CASE("export: a policy that cannot be written says so", "[export]") {
   RandomPolicy random(Space::discrete(2));
   PolicyScript script({Space::box({4}, -1.0f, 1.0f)}, Space::discrete(2));
   REQUIRE_THROWS_WITH(random.to_script(script), Catch::Contains("cannot be exported to TorchScript yet"));
+  // MV-PT with DDPG+HER: its actor reads the model's latent, which the script cannot hold yet.
+  const std::string dir = mvrl_test::temp_dir("export_mvpt_ddpg");
+  const json small = {{"mv-pt-ddpg-her",
+                       {{"random_rollouts", 2}, {"target_rollouts", 2}, {"pretrain_iterations", 1}, {"model_every", 200}}}};
+  TrainedRun run = load_trained_run(find_run_dir(train("parking_mvpt.json", R"(["mv-pt-ddpg-her"])", 200, dir, small),
+                                                 "mv-pt-ddpg-her"));
+  auto probe = make_multi_view_env(run.env);
+  REQUIRE_THROWS_WITH(export_policy(run.trainer->policy_for_view(0), probe->view_spaces(), probe->action_space(),
+                                    run.env.view_names, dir + "/never.pt"),
+                      Catch::Contains("DDPG+HER on a learned representation (mv-pt-ddpg-her) cannot be exported"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/never.pt"));
 }
 
 TEST_CASE("export: DDPG+HER's actor acts as the trained one, bit for bit, per view and on both views", "[export][ddpg_her]") {
@@ -90,8 +108,10 @@ TEST_CASE("export: DDPG+HER's actor acts as the trained one, bit for bit, per vi
   const std::string ddpg = train("parking_ddpg.json", R"(["ddpg-her"])", 600, dir);
   const std::string mvmf_dir = mvrl_test::temp_dir("export_mvmf_ddpg");
   const std::string mvmf = train("parking_mvmf.json", R"(["mv-mf-ddpg-her"])", 600, mvmf_dir);
-  for (int view : {0, 1}) {
-    check_round_trip(ddpg, "ddpg-her", view, dir + "/ddpg.pt");
-    check_round_trip(mvmf, "mv-mf-ddpg-her", view, mvmf_dir + "/mvmf_ddpg.pt");
-  }
+  for (int view : {0, 1}) check_round_trip(ddpg, "ddpg-her", view, dir + "/ddpg.pt");
+  // MV-MF tests every view at once ("all"); and with one view present, the
+  // script averages the desired goal over that view alone.
+  check_round_trip(mvmf, "mv-mf-ddpg-her", 0, mvmf_dir + "/mvmf_ddpg.pt");
+  for (int view : {0, 1})
+    check_round_trip(mvmf, "mv-mf-ddpg-her", view, mvmf_dir + "/mvmf_ddpg.pt", ViewSchedule::fixed(view));
 }
