@@ -25,6 +25,7 @@
 #include "models/multi_view_model.h"
 #include "ppo_test_access.h"
 #include "run_compare.h"
+#include "pong_model_config.h"
 #include "test_helpers.h"
 
 
@@ -290,8 +291,9 @@ std::string ddppo_config(const std::string& dir, int64_t total) {
 // `stop_when`: a path; once it exists, rank 0 alone gets SIGTERM.
 // `rank1_args`: rank 1's own arguments (default: `args`).
 std::pair<int, int> run_two_ranks(const std::string& args, const std::string& log_prefix,
-                                  const std::string& stop_when = "", const std::string& rank1_args = "") {
-  const std::string exe = std::string(MVRL_BIN_DIR) + "/mvrl_policy_learning";
+                                  const std::string& stop_when = "", const std::string& rank1_args = "",
+                                  const std::string& program = "mvrl_policy_learning") {
+  const std::string exe = std::string(MVRL_BIN_DIR) + "/" + program;
   const std::string env = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(next_port()) +
                           " MVRL_DIST_TIMEOUT_S=30";
   const std::string status = log_prefix + ".status";
@@ -302,6 +304,20 @@ std::pair<int, int> run_two_ranks(const std::string& args, const std::string& lo
                         env + " RANK=0 timeout --foreground 300 " + exe + " " + args + " > " + log_prefix + "_0.log 2>&1 & q=$!; " +
                         stop + "wait $q; r=$?; wait $p; echo $? > " + status + "; exit $r");
   return {rc0, std::stoi(mvrl_test::read_text(status))};
+}
+
+// A 2-rank run into `out`, stopped by SIGTERM to rank 0 once `stop_when`
+// exists (both ranks stop, exit 130), then resumed to its end (both exit 0).
+void stop_and_resume(const std::string& args, const std::string& out, const std::string& stop_when,
+                     const std::string& program = "mvrl_policy_learning") {
+  auto [b0, b1] = run_two_ranks(args + " --out " + out, out + "_first", stop_when, "", program);
+  INFO(mvrl_test::read_text(out + "_first_0.log") << mvrl_test::read_text(out + "_first_1.log"));
+  REQUIRE(b0 == 130);
+  REQUIRE(b1 == 130);
+  auto [c0, c1] = run_two_ranks("--resume " + out, out + "_second", "", "", program);
+  INFO(mvrl_test::read_text(out + "_second_0.log") << mvrl_test::read_text(out + "_second_1.log"));
+  REQUIRE(c0 == 0);
+  REQUIRE(c1 == 0);
 }
 
 }  // namespace
@@ -390,14 +406,7 @@ TEST_CASE("distributed: a 2-rank MV-PT run counts both ranks' steps and resumes 
   CHECK(ppo >= 2048 - static_cast<int64_t>(random));
   CHECK(std::filesystem::exists(dir + "/straight" + run + "/rank_1/checkpoints"));
   // Stopped by a signal to rank 0 once rank 1 has checkpointed, then resumed: the same scalars.
-  auto [b0, b1] = run_two_ranks(cfg + " --out " + dir + "/resumed", dir + "/first", dir + "/resumed" + run + "/rank_1/checkpoints");
-  INFO(mvrl_test::read_text(dir + "/first_0.log") << mvrl_test::read_text(dir + "/first_1.log"));
-  REQUIRE(b0 == 130);
-  REQUIRE(b1 == 130);
-  auto [c0, c1] = run_two_ranks("--resume " + dir + "/resumed", dir + "/second");
-  INFO(mvrl_test::read_text(dir + "/second_0.log") << mvrl_test::read_text(dir + "/second_1.log"));
-  REQUIRE(c0 == 0);
-  REQUIRE(c1 == 0);
+  stop_and_resume(cfg, dir + "/resumed", dir + "/resumed" + run + "/rank_1/checkpoints");
   CHECK(mvrl_test::rows_without_wall_time(dir + "/resumed" + run + "/scalars.csv") ==
         mvrl_test::rows_without_wall_time(dir + "/straight" + run + "/scalars.csv"));
   CHECK(load_json_file(dir + "/resumed" + run + "/summary.json")["final_eval_return"] == summary["final_eval_return"]);
@@ -452,6 +461,38 @@ TEST_CASE("distributed: a 2-rank MV-PT run with DDPG+HER counts both ranks' step
   const json views = summary["timing"]["model_data_transitions"];
   INFO(views.dump());
   CHECK(views[1].get<double>() == random);
+}
+
+TEST_CASE("distributed: a 2-rank Pong pair trains one model, rank 0 writes it up, and a stopped run resumes exactly",
+          "[distributed][experiment][pong]") {
+  const std::string dir = mvrl_test::temp_dir("pong_dp");
+  json c = mvrl_test::tiny_pong_model_config(dir);
+  c["iterations"] = 6;
+  c["checkpoint_every"] = 2;
+  c["eval"]["every"] = 3;
+  c["eval"]["batch"] = 2;
+  c["eval"]["pictures"] = 2;
+  c["learner"]["batch"] = 2;  // one sequence per rank
+  c["learner"]["prediction_minibatches"] = 1;
+  c["learner"]["reconstruction_minibatches"] = 1;
+  c["world_models"]["enabled"] = false;
+  c["threads"] = 1;
+  std::ofstream(dir + "/config.json") << c.dump(2);
+  const std::string pair = "/original-mirror";
+  auto [a0, a1] = run_two_ranks(dir + "/config.json --out " + dir + "/straight", dir + "/straight", "", "", "mvrl_pong_model");
+  INFO(mvrl_test::read_text(dir + "/straight_0.log") << mvrl_test::read_text(dir + "/straight_1.log"));
+  REQUIRE(a0 == 0);
+  REQUIRE(a1 == 0);
+  CHECK(load_json_file(dir + "/straight" + pair + "/summary.json")["iterations"] == 6);
+  CHECK(std::filesystem::exists(dir + "/straight/summary.json"));
+  // Rank 1 keeps its shard beside rank 0's directory, and writes no summary.
+  CHECK(std::filesystem::exists(dir + "/straight.rank_1" + pair + "/checkpoints"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/straight.rank_1" + pair + "/summary.json"));
+  const auto straight = mvrl_test::rows_without_wall_time(dir + "/straight" + pair + "/scalars.csv");
+  CHECK(straight.size() > 20);
+  stop_and_resume(dir + "/config.json", dir + "/resumed", dir + "/resumed.rank_1" + pair + "/checkpoints/ckpt_2.pt",
+                  "mvrl_pong_model");
+  CHECK(mvrl_test::rows_without_wall_time(dir + "/resumed" + pair + "/scalars.csv") == straight);
 }
 
 TEST_CASE("distributed: an executable without data-parallel training refuses WORLD_SIZE > 1 by name", "[distributed]") {

@@ -14,6 +14,7 @@
 #include "models/multi_view_model.h"
 #include "core/cli.h"
 #include "core/config.h"
+#include "pong_model_config.h"
 #include "test_helpers.h"
 
 using namespace mvrl;
@@ -328,14 +329,7 @@ TEST_CASE("multi-view model: reconstruction, prediction and validation losses on
 TEST_CASE("pong model: the benchmark times minibatches beside the machine's sgemm, and profiled writes its op tables",
           "[multi_view_model][pong][profile]") {
   const std::string dir = mvrl_test::temp_dir("pong_benchmark");
-  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/pong_model_quick.json");
-  for (const char* part : {"data", "validation_data"}) {
-    c[part]["file"] = dir + "/" + part + ".mvds";
-    c[part]["collect"]["episodes"] = 2;
-    c[part]["collect"]["env"]["num_envs"] = 1;
-    c[part]["collect"]["env"]["options"]["max_episode_steps"] = 40;
-  }
-  c["partners"] = {"mirror"};
+  json c = mvrl_test::tiny_pong_model_config(dir);
   c["learner"]["batch"] = 2;
   c["benchmark"] = {{"minibatches", 1}, {"profile", true}};
   std::ofstream(dir + "/config.json") << c.dump(2);

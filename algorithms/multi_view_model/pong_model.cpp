@@ -319,10 +319,13 @@ json pair_analysis(const Config& x, MultiViewModel& model, const std::vector<std
 // held-out sequences every eval.every iterations (and before the first).
 class PairJob : public RunJob {
  public:
+  // `world` data-parallel ranks each draw 1/world of every minibatch; only
+  // the one that `evaluates` (rank 0) validates, the others keep its turns.
   PairJob(const Config& x, std::unique_ptr<MultiViewLearner> learner, pong::SequenceLoader& loader,
-          const MultiViewBatch& val, std::vector<std::string> views, uint64_t data_seed)
+          const MultiViewBatch& val, std::vector<std::string> views, uint64_t data_seed, int world = 1,
+          bool evaluates = true)
       : x_(x), learner_(std::move(learner)), loader_(loader), val_(val), views_(std::move(views)),
-        pair_(learner_->pair_name(1)), data_rng_(data_seed) {}
+        pair_(learner_->pair_name(1)), data_rng_(data_seed), world_(world), evaluates_(evaluates) {}
 
   MultiViewLearner& learner() { return *learner_; }
   const json& last_validation() const { return last_val_; }
@@ -331,7 +334,7 @@ class PairJob : public RunJob {
   bool finished() const override { return learner_->iterations() >= x_.iterations; }
   void advance(ScalarWriter& log) override {
     const MultiViewSource source = [&](int64_t b, int64_t l) {
-      return to_batch(loader_.sample(static_cast<int>(b), static_cast<int>(l), data_rng_));
+      return to_batch(loader_.sample(static_cast<int>(b / world_), static_cast<int>(l), data_rng_));
     };
     const auto stats = learner_->iteration(source);
     const int64_t it = learner_->iterations();
@@ -374,14 +377,20 @@ class PairJob : public RunJob {
   std::vector<std::string> views_;
   std::string pair_;
   Rng data_rng_;
+  int world_ = 1;
+  bool evaluates_ = true;
   int64_t last_eval_ = -1;
   json last_val_ = json::object();
   double last_rec_ = 0, last_pred_ = 0;
 };
 
 bool PairJob::evaluate(ScalarWriter& log, const RunClock&) {
-  const auto stats = learner_->validate(val_);
   const int64_t it = learner_->iterations();
+  if (!evaluates_) {  // a data-parallel rank > 0: rank 0 validates the one model
+    last_eval_ = it;
+    return true;
+  }
+  const auto stats = learner_->validate(val_);
   for (const auto& [k, v] : stats) log.write(it, k, v);
   log.write(it, "pair/L_t", stats.at("L_t/" + pair_));
   log.write(it, "pair/L_pt", stats.at("L_pt/" + pair_));
@@ -428,12 +437,21 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   options.unit = "iterations";
   options.checkpoint_every = x.checkpoint_every;
   options.checkpoint_minutes = x.checkpoint_minutes;
+  // Data-parallel: every rank trains the one model on its share of each
+  // minibatch, drawn with its own generator; rank 0 validates and writes.
+  options.group = data_parallel_group();
+  const int world = options.group ? options.group->world_size() : 1, rank = options.group ? options.group->rank() : 0;
+  auto per_rank = [rank](uint64_t seed) {
+    return rank == 0 ? seed : derive_seed(seed, RngStream::kDataParallelRank, static_cast<uint64_t>(rank));
+  };
   PairJob* job = nullptr;
   RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
-    torch::manual_seed(derive_seed(x.seed, RngStream::kPongPairModel, stream));
+    torch::manual_seed(per_rank(derive_seed(x.seed, RngStream::kPongPairModel, stream)));
     auto learner = std::make_unique<MultiViewLearner>(make_model(x, 2, train->num_actions(), loader), x.learner, views);
+    learner->set_data_parallel(options.group);  // rank 0's initial model on every rank
     auto built = std::make_unique<PairJob>(x, std::move(learner), loader, val, views,
-                                           derive_seed(x.seed, RngStream::kPongPairData, stream));
+                                           per_rank(derive_seed(x.seed, RngStream::kPongPairData, stream)), world,
+                                           /*evaluates=*/rank == 0);
     job = built.get();
     return built;
   });
@@ -443,7 +461,7 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
                         (result.last_checkpoint.empty() ? "none" : result.last_checkpoint) + ")");
   PairResult out;
   out.stopped = result.status == RunLoopResult::Status::kStopped;
-  if (out.stopped) return out;
+  if (out.stopped || rank > 0) return out;  // rank 0 writes the pair's pictures and summary
   const RunDir& run = loop.run_dir();
   MultiViewLearner& learner = job->learner();
   pair_pictures(x, learner.model(), views, val, run);
@@ -693,16 +711,20 @@ int run_pong_model(const ExperimentArgs& args) {
     return 0;
   }
   std::string root = !args.resume.empty() ? args.resume : (!args.out.empty() ? args.out : "runs/" + x.name);
-  // Data-parallel: the benchmark only, so far (rank r > 0 opens a run directory of its own beside it, RUN_DIR.rank_<r>).
+  // Data-parallel: the pairs' training and the benchmark; rank r > 0 opens
+  // a run directory of its own beside rank 0's, RUN_DIR.rank_<r>, for its
+  // shard of the state (its data generator).
   const DistributedOptions dist = distributed_options_from_env();
   if (dist.world_size > 1) {
     if (args.jobs > 1) throw std::invalid_argument("--jobs and WORLD_SIZE: use one or the other");
-    if (x.benchmark_minibatches == 0)
-      throw std::invalid_argument("WORLD_SIZE=" + std::to_string(dist.world_size) +
-                                  ": the Pong model runs data-parallel in its benchmark only (benchmark.minibatches > 0)");
+    if (x.learner.batch % dist.world_size != 0)
+      throw ConfigError("learner.batch: " + std::to_string(x.learner.batch) + " does not split over WORLD_SIZE=" +
+                        std::to_string(dist.world_size) + " data-parallel ranks");
     set_data_parallel_group(DataParallelGroup::connect(dist));
     if (dist.rank > 0) root += ".rank_" + std::to_string(dist.rank);
   }
+  const auto group = data_parallel_group();
+  const int rank = group ? group->rank() : 0;
   const std::vector<std::string> names = run_names(x);
   if (!args.worker.empty() && std::find(names.begin(), names.end(), args.worker) == names.end())
     throw std::invalid_argument("--worker " + args.worker + ": not a run of this config (one of its view pairs " +
@@ -714,16 +736,22 @@ int run_pong_model(const ExperimentArgs& args) {
   if (!args.worker.empty()) stop_with_parent();
   RunDir top(root);
   if (args.worker.empty()) write_json_atomic(top.config_file(), x.resolved);
+  // Rank 0 collects a missing dataset first; the others then open it (on a
+  // filesystem of their own they collect the same one: the collection is seeded).
+  if (group && rank > 0) group->barrier("rank 0's datasets");
   auto train = open_dataset(x.train);
+  auto validation = x.benchmark_minibatches > 0 ? nullptr : open_dataset(x.validation);
+  if (group && rank == 0) group->barrier("rank 0's datasets");
   if (x.benchmark_minibatches > 0) return run_benchmark(x, train, top);
-  auto validation = open_dataset(x.validation);
   if (args.jobs > 1 && args.worker.empty()) {
     const int rc = run_in_parallel(x, root, args.jobs);
     if (rc != 0) return rc;
   }
   // Done before: by an earlier session (--resume) or by --jobs workers just now.
+  // Data-parallel: rank 0's directories say (the other ranks' hold no summaries).
   auto done = [&](const std::string& dir) {
-    return args.worker.empty() && (!args.resume.empty() || args.jobs > 1) && fs::exists(dir + "/summary.json");
+    const bool here = args.worker.empty() && (!args.resume.empty() || args.jobs > 1) && fs::exists(dir + "/summary.json");
+    return group ? group->from_main(here ? 1.0 : 0.0, "which pairs are done") > 0 : here;
   };
   std::fprintf(stderr, "%s: %zu pair(s), %lld iterations each (%lld + %lld minibatches of %lld x %lld), writing %s\n",
                x.name.c_str(), x.partners.size(), static_cast<long long>(x.iterations),
@@ -739,17 +767,22 @@ int run_pong_model(const ExperimentArgs& args) {
     pair_dirs.push_back(dir);
     json s;
     if (done(dir)) {
+      if (rank > 0) continue;
       s = load_json_file(dir + "/summary.json");
     } else {
       const PairResult r = run_pair(x, partner, train, validation, dir, !args.resume.empty());
       if (r.stopped) {
-        std::fprintf(stderr, "stopped; continue with: --resume %s\n", root.c_str());
+        std::fprintf(stderr, "stopped; continue with: --resume %s\n",
+                     rank > 0 ? args.resume.empty() ? "RUN_DIR (rank 0's)" : args.resume.c_str() : root.c_str());
         return 130;
       }
+      if (rank > 0) continue;
       s = r.summary;
     }
     summary["pairs"][s["pair"].get<std::string>()] = s;
   }
+  // Rank r > 0 is done: rank 0 draws the figures, runs the World Models baseline (not data-parallel) and sums up.
+  if (rank > 0) return 0;
   if (!args.worker.empty() && args.worker != "world_models") return 0;  // the pair's own summary is written
   if (args.worker.empty()) {  // the experiment's pictures, from every pair
     // Every pair's reconstruction grid in one picture.
