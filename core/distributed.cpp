@@ -79,6 +79,8 @@ std::shared_ptr<DataParallelGroup> DataParallelGroup::connect(const DistributedO
   // operation, not silently: gloo writes to its sockets with writev(), which
   // raises SIGPIPE (default action: death, exit status 141) once the peer's
   // end is closed. Ignored, the write fails with EPIPE and gloo throws.
+  // (The setting stays for the process and its children, e.g. gnuplot,
+  // which then see EPIPE rather than dying on a closed pipe.)
   if (o.world_size > 1) std::signal(SIGPIPE, SIG_IGN);
   std::shared_ptr<DataParallelGroup> g(new DataParallelGroup(o));
   const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(o.timeout_s * 1000));

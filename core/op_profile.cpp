@@ -34,7 +34,11 @@ std::string field(const std::string& x) {
 }  // namespace
 
 OpProfiler::~OpProfiler() {
-  if (on_) prof::disableProfilerLegacy();
+  if (!on_) return;
+  try {
+    prof::disableProfilerLegacy();
+  } catch (...) {  // a destructor must not throw; the profile is lost either way
+  }
 }
 
 void OpProfiler::start() {

@@ -29,7 +29,7 @@ class OpProfiler {
   OpProfiler& operator=(const OpProfiler&) = delete;
   ~OpProfiler();
 
-  void start();  // throws when a profiler is already on
+  void start();  // throws std::logic_error when this one is on, c10::Error when another profiler is
   void stop();
   // Every op seen, the largest self time first.
   std::vector<OpStat> table() const;

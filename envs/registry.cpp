@@ -25,7 +25,7 @@ json paper_vector_views(const std::vector<std::string>& names) {
   for (const auto& n : all ? std::vector<std::string>{"original", "noisy"} : names) {
     if (n == "original") views.push_back({{"name", n}, {"type", "identity"}});
     else if (n == "noisy") views.push_back({{"name", n}, {"type", "paper_noisy"}});
-    else throw std::invalid_argument("unknown view \"" + n + "\" (known: original, noisy)");
+    else throw std::invalid_argument("unknown view \"" + n + "\" (known: original, noisy, or all alone)");
   }
   return views;
 }

@@ -68,6 +68,14 @@ int64_t parse_int(const std::string& flag, const std::string& v, int64_t lo) {
   return parse_int_flag(flag, v, lo, INT64_MAX);
 }
 
+// Whether a registered env declares `flag` (which env: checked once --env is known).
+bool declared_by_some_env(const std::string& flag) {
+  for (const auto& name : env_names())
+    for (const auto& f : env_flags(name))
+      if (f.flag == flag) return true;
+  return false;
+}
+
 Args parse(int argc, char** argv) {
   Args a;
   if (argc < 2) throw std::invalid_argument("missing command: rollout, bench or frames (see --help)");
@@ -94,7 +102,7 @@ Args parse(int argc, char** argv) {
     else if (f == "--views") a.views = value();
     else if (f == "--num-envs") a.num_envs = static_cast<int>(parse_int(f, value(), 1));
     else if (f == "--threads") a.threads = static_cast<int>(parse_int(f, value(), 1));
-    else if (f.rfind("--", 0) == 0 && f.size() > 2 && i + 1 < argc) a.env_flags.emplace_back(f, value());
+    else if (declared_by_some_env(f)) a.env_flags.emplace_back(f, value());
     else throw std::invalid_argument("unknown option " + f + " (see --help)");
   }
   return a;
@@ -107,6 +115,7 @@ json views_json(const std::string& env, const std::string& list) {
   for (std::string n; std::getline(ss, n, ',');)
     if (!n.empty()) names.push_back(n);
   if (names.empty()) throw std::invalid_argument("--views: expected \"all\" or a comma list of view names");
+  (void)env_flags(env);  // an unknown env is named as such, not as a --views error
   try {
     return named_views(env, names);
   } catch (const std::invalid_argument& e) {

@@ -125,12 +125,15 @@ TEST_CASE("distributed: a peer that never arrives or goes away ends the other ra
     CHECK(what.find("rank 0 of 2: all-reduce of the gradient failed") != std::string::npos);
     CHECK(what.find("MVRL_DIST_TIMEOUT_S") != std::string::npos);
   }
-  // Writing to the departed peer: EPIPE and an error, never death by SIGPIPE (exit 141, no message).
+  // Writing to a departed peer, as a fresh pair's first operation: EPIPE
+  // and an error, never death by SIGPIPE (exit 141, no message).
   struct sigaction pipe_action {};
   REQUIRE(::sigaction(SIGPIPE, nullptr, &pipe_action) == 0);
   CHECK(pipe_action.sa_handler == SIG_IGN);
+  auto [h0, h1] = connect_pair(5);
+  h1.reset();
   torch::Tensor big = torch::ones({1 << 20});
-  CHECK_THROWS_AS(g0->broadcast(big, 0, "the parameters"), DistributedError);
+  CHECK_THROWS_AS(h0->broadcast(big, 0, "the parameters"), DistributedError);
 }
 
 TEST_CASE("distributed: bad rendezvous variables are errors naming the variable", "[distributed]") {
@@ -299,7 +302,8 @@ std::pair<int, int> run_two_ranks(const std::string& args, const std::string& lo
   const std::string status = log_prefix + ".status";
   std::string stop;
   if (!stop_when.empty())
-    stop = "for i in $(seq 1200); do [ -e " + stop_when + " ] && break; sleep 0.05; done; kill -TERM $q; ";
+    // `stop_when` may be a glob (a checkpoint file of any step).
+    stop = "for i in $(seq 1200); do ls -d " + stop_when + " > /dev/null 2>&1 && break; sleep 0.05; done; kill -TERM $q; ";
   const int rc0 = shell(env + " RANK=1 timeout --foreground 300 " + exe + " " + (rank1_args.empty() ? args : rank1_args) + " > " + log_prefix + "_1.log 2>&1 & p=$!; " +
                         env + " RANK=0 timeout --foreground 300 " + exe + " " + args + " > " + log_prefix + "_0.log 2>&1 & q=$!; " +
                         stop + "wait $q; r=$?; wait $p; echo $? > " + status + "; exit $r");
@@ -332,7 +336,9 @@ TEST_CASE("distributed: a 2-rank run of mvrl_policy_learning resumes exactly, an
   REQUIRE(a0 == 0);
   REQUIRE(a1 == 0);
   const std::string run = "/mv-mf/seed_0";
-  auto [b0, b1] = run_two_ranks(cfg + " --out " + dir + "/resumed", dir + "/first", dir + "/resumed" + run + "/rank_1/checkpoints");
+  // (Once rank 1 has written a checkpoint: the directory itself exists from the start.)
+  auto [b0, b1] = run_two_ranks(cfg + " --out " + dir + "/resumed", dir + "/first",
+                                dir + "/resumed" + run + "/rank_1/checkpoints/ckpt_*.pt");
   INFO(mvrl_test::read_text(dir + "/first_0.log") << mvrl_test::read_text(dir + "/first_1.log"));
   REQUIRE(b0 == 130);  // both stop (rank 1 by agreement), with their checkpoints
   REQUIRE(b1 == 130);
@@ -384,7 +390,7 @@ TEST_CASE("distributed: a 2-rank MV-PT run counts both ranks' steps and resumes 
                 {"hidden", {16}},
                 {"learner", {{"prediction_minibatches", 2}, {"reconstruction_minibatches", 2}, {"batch", 4}, {"length", 4}}}}},
               {"ppo", {{"num_envs", 4}, {"horizon", 32}, {"minibatch_size", 64}, {"epochs", 2}, {"anneal_lr", false}}}}},
-            {"total_interactions", 2048},
+            {"total_interactions", 4096},
             {"checkpoint_every", 256},
             {"eval", {{"every", 512}, {"episodes", 2}, {"num_envs", 2}}},
             {"plot", false}};
@@ -403,10 +409,10 @@ TEST_CASE("distributed: a 2-rank MV-PT run counts both ranks' steps and resumes 
   REQUIRE(random > 5 * 8);  // five episodes of Cartpole, each at least 8 steps
   const int64_t ppo = summary["interactions"].get<int64_t>() - static_cast<int64_t>(random);
   CHECK(ppo == summary["timing"]["policy_updates"].get<int64_t>() * 4 * 32);
-  CHECK(ppo >= 2048 - static_cast<int64_t>(random));
+  CHECK(ppo >= 4096 - static_cast<int64_t>(random));
   CHECK(std::filesystem::exists(dir + "/straight" + run + "/rank_1/checkpoints"));
   // Stopped by a signal to rank 0 once rank 1 has checkpointed, then resumed: the same scalars.
-  stop_and_resume(cfg, dir + "/resumed", dir + "/resumed" + run + "/rank_1/checkpoints");
+  stop_and_resume(cfg, dir + "/resumed", dir + "/resumed" + run + "/rank_1/checkpoints/ckpt_*.pt");
   CHECK(mvrl_test::rows_without_wall_time(dir + "/resumed" + run + "/scalars.csv") ==
         mvrl_test::rows_without_wall_time(dir + "/straight" + run + "/scalars.csv"));
   CHECK(load_json_file(dir + "/resumed" + run + "/summary.json")["final_eval_return"] == summary["final_eval_return"]);
@@ -463,7 +469,7 @@ TEST_CASE("distributed: a 2-rank MV-PT run with DDPG+HER counts both ranks' step
   CHECK(views[1].get<double>() == random);
 }
 
-TEST_CASE("distributed: a 2-rank Pong pair trains one model, rank 0 writes it up, and a stopped run resumes exactly",
+TEST_CASE("distributed: a 2-rank Pong pair run is written up by rank 0 alone, and a stopped run resumes exactly",
           "[distributed][experiment][pong]") {
   const std::string dir = mvrl_test::temp_dir("pong_dp");
   json c = mvrl_test::tiny_pong_model_config(dir);

@@ -111,7 +111,7 @@ TEST_CASE("extension: an env declares its command-line shorthands and named view
   CHECK(named_views("cartpole", {"all"}) == vector_views);
   CHECK(named_views("pong", {}).size() == 5);
   CHECK(named_views("pong", {"mirror"}).size() == 1);
-  MVRL_REQUIRE_THROWS_CONTAINING(named_views("cartpole", {"mirror"}), "unknown view \"mirror\" (known: original, noisy)");
+  MVRL_REQUIRE_THROWS_CONTAINING(named_views("cartpole", {"mirror"}), "unknown view \"mirror\" (known: original, noisy, or all alone)");
 
   // mvrl_env: RACECAR's --ball is options.ball, and an env that does not declare it refuses it by name.
   const std::string dir = mvrl_test::temp_dir("env_flags");
@@ -130,5 +130,8 @@ TEST_CASE("extension: an env declares its command-line shorthands and named view
   CHECK(mvrl_test::read_text(dir + "/refused.csv.log")
             .find("unknown option --ball (env \"cartpole\" declares no flags of its own") != std::string::npos);
   CHECK(run("--env racecar --ball 3", "short.csv") == 2);
+  // A flag no env declares is refused at once, without taking the next argument as its value.
+  CHECK(run("--env cartpole --verbose --steps 5", "verbose.csv") == 2);
+  CHECK(mvrl_test::read_text(dir + "/verbose.csv.log").find("unknown option --verbose (see --help)") != std::string::npos);
   CHECK(mvrl_test::read_text(dir + "/short.csv.log").find("--ball: expected 2 comma-separated numbers") != std::string::npos);
 }

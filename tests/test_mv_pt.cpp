@@ -1,7 +1,11 @@
 // MV-PT and MV-MB pieces: the latent policy's choice of encoder per view,
 // the episode buffer, interaction counting (random rollouts included), and
 // a tiny two-view task on which the policy acts in both views.
+#include <sys/wait.h>
+
 #include <algorithm>
+#include <cstdlib>
+#include <fstream>
 
 #include "algorithms/evaluation.h"
 #include "algorithms/mv_mb/latent_dynamics.h"
@@ -10,6 +14,7 @@
 #include "algorithms/trainer.h"
 #include "core/scalars.h"
 #include "envs/registry.h"
+#include "run_compare.h"
 #include "test_helpers.h"
 
 using namespace mvrl;
@@ -339,4 +344,38 @@ TEST_CASE("mv-mb: imagined rollouts feed back the means or sample as in the pape
   REQUIRE(sd.max().item<double>() < 1.1 * LatentModelOptions{}.decoder_std);
   REQUIRE(parse_choice("imagination", "sample", imagination_names()) == Imagination::sample);
   REQUIRE_THROWS_WITH(parse_choice("imagination", "samples", imagination_names()), Catch::Contains("samples"));
+}
+
+TEST_CASE("mv-pt: a run stopped by a signal mid-way and resumed equals an uninterrupted one, row for row",
+          "[mv_pt][experiment]") {
+  const std::string dir = mvrl_test::temp_dir("mvpt_resume");
+  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/cartpole_mvpt.json");
+  c["seeds"] = {0};
+  c["total_interactions"] = 4096;
+  c["checkpoint_every"] = 256;
+  c["eval"] = {{"every", 512}, {"episodes", 2}, {"num_envs", 2}};
+  c["plot"] = false;
+  c["mv-pt"]["random_rollouts"] = 4;
+  c["mv-pt"]["pretrain_iterations"] = 2;
+  c["mv-pt"]["target_policy_episodes"] = 1;  // the target episodes' seeds and data resume too
+  c["mv-pt"]["model"]["hidden"] = {16};
+  c["mv-pt"]["model"]["memory_hidden"] = 16;
+  c["mv-pt"]["ppo"]["horizon"] = 64;
+  std::ofstream(dir + "/config.json") << c.dump(2);
+  const std::string exe = std::string(MVRL_BIN_DIR) + "/mvrl_policy_learning ";
+  auto shell = [](const std::string& cmd) {
+    const int rc = std::system(("bash -c '" + cmd + "'").c_str());
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  };
+  REQUIRE(shell(exe + dir + "/config.json --out " + dir + "/full > " + dir + "/full.log 2>&1") == 0);
+  // SIGTERM once the first checkpoint is written (episodes are running then), then --resume.
+  const int stopped = shell(exe + dir + "/config.json --out " + dir + "/cut > " + dir + "/cut.log 2>&1 & q=$!; " +
+                            "for i in $(seq 1200); do ls " + dir + "/cut/mv-pt/seed_0/checkpoints/ckpt_*.pt > /dev/null 2>&1 " +
+                            "&& break; sleep 0.02; done; kill -TERM $q; wait $q");
+  INFO(mvrl_test::read_text(dir + "/cut.log"));
+  REQUIRE(stopped == 130);
+  REQUIRE(shell(exe + "--resume " + dir + "/cut > " + dir + "/resume.log 2>&1") == 0);
+  const auto full = mvrl_test::rows_without_wall_time(dir + "/full/mv-pt/seed_0/scalars.csv");
+  REQUIRE(full.size() > 50);
+  CHECK(mvrl_test::rows_without_wall_time(dir + "/cut/mv-pt/seed_0/scalars.csv") == full);
 }

@@ -1,6 +1,7 @@
 #include "algorithms/model_based/model_based_experiment.h"
 
-#include "core/distributed.h"
+#include <cstdlib>
+#include <string>
 
 #include <cmath>
 #include <cstdio>
@@ -229,8 +230,8 @@ void write_markdown_section(const std::string& file, const std::string& id, cons
 int run_model_based(const ExperimentArgs& args) {
   if (!args.resume.empty()) throw std::invalid_argument("mvrl_model_based: --resume is not supported (runs are short)");
   // Two processes started as ranks would each run the whole experiment into one directory.
-  if (const DistributedOptions dist = distributed_options_from_env(); dist.world_size > 1)
-    throw std::invalid_argument("mvrl_model_based: WORLD_SIZE=" + std::to_string(dist.world_size) +
+  if (const char* w = std::getenv("WORLD_SIZE"); w != nullptr && std::string(w) != "" && std::string(w) != "1")
+    throw std::invalid_argument("mvrl_model_based: WORLD_SIZE=" + std::string(w).substr(0, 20) +
                                 ": the model-based methods have no data-parallel training; unset WORLD_SIZE "
                                 "(mvrl_policy_learning's methods have)");
   const json config = load_experiment_config(args);

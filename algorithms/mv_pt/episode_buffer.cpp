@@ -155,6 +155,41 @@ void EpisodeRecorder::clear() {
   for (auto& o : open_) start(o);
 }
 
+void EpisodeRecorder::save(CheckpointWriter& ckpt, const std::string& prefix) const {
+  ckpt.add_counter(prefix + "envs", static_cast<int64_t>(open_.size()));
+  for (size_t i = 0; i < open_.size(); ++i) {
+    const Open& o = open_[i];
+    const std::string env = prefix + std::to_string(i) + ".";
+    ckpt.add_counter(env + "steps", static_cast<int64_t>(o.actions.size()));
+    if (o.actions.empty()) continue;
+    ckpt.add_tensor(env + "actions", torch::stack(o.actions));
+    for (size_t v = 0; v < o.frames.size(); ++v) {
+      ckpt.add_counter(env + "complete." + std::to_string(v), o.complete[v] ? 1 : 0);
+      if (!o.frames[v].empty()) ckpt.add_tensor(env + "frames." + std::to_string(v), torch::stack(o.frames[v]));
+    }
+  }
+}
+
+bool EpisodeRecorder::load(CheckpointReader& ckpt, const std::string& prefix) {
+  clear();
+  if (!ckpt.has("counter." + prefix + "envs")) return false;
+  if (ckpt.counter(prefix + "envs") != static_cast<int64_t>(open_.size()))
+    throw CheckpointError("checkpoint: " + prefix + " holds " + std::to_string(ckpt.counter(prefix + "envs")) +
+                          " envs' running episodes, this run has " + std::to_string(open_.size()));
+  for (size_t i = 0; i < open_.size(); ++i) {
+    Open& o = open_[i];
+    const std::string env = prefix + std::to_string(i) + ".";
+    if (ckpt.counter(env + "steps") == 0) continue;
+    o.actions = ckpt.tensor(env + "actions").unbind(0);
+    for (size_t v = 0; v < o.frames.size(); ++v) {
+      o.complete[v] = ckpt.counter(env + "complete." + std::to_string(v)) != 0;
+      const std::string f = env + "frames." + std::to_string(v);
+      if (ckpt.has_tensor(f)) o.frames[v] = ckpt.tensor(f).unbind(0);
+    }
+  }
+  return true;
+}
+
 std::vector<Episode> EpisodeRecorder::observe(const VecObs& obs, const torch::Tensor& action, const VecStep& step) {
   std::vector<Episode> done;
   const torch::Tensor act = action.to(torch::kCPU);

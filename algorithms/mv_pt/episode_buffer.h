@@ -73,6 +73,11 @@ class EpisodeRecorder {
   // Returns the episodes that ended on this step.
   std::vector<Episode> observe(const VecObs& obs, const torch::Tensor& action, const VecStep& step);
   void clear();
+  // The episodes still running (their frames and actions so far), so that a
+  // resumed run records them whole, as an uninterrupted one does.
+  void save(CheckpointWriter& ckpt, const std::string& prefix) const;
+  // Restores what save() wrote; returns false (and clears) when `prefix` holds nothing.
+  bool load(CheckpointReader& ckpt, const std::string& prefix);
 
  private:
   struct Open {

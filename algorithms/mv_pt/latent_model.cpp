@@ -227,6 +227,21 @@ void LatentTracker::load(CheckpointReader& ckpt, const std::string& prefix) {
 
 ModelStats LatentModel::fit(const EpisodeBuffer& buffer, int64_t iterations) {
   ModelStats mean;
+  if (group_ && iterations > 0) {
+    // A rank without a long enough episode of some view would throw alone and
+    // leave the others waiting in a collective: all ranks agree and say so.
+    const int64_t length = options_.learner.length;
+    for (int64_t v = 0; v < num_views(); ++v) {
+      bool have = false;
+      for (const auto& e : buffer.episodes())
+        have = have || (e.frames[static_cast<size_t>(v)].defined() && e.length() >= length);
+      if (group_->any(!have, "whether every rank has data for each view"))
+        throw std::runtime_error("multi-view model: view " + std::to_string(v) + " has no episode of " +
+                                 std::to_string(length) + " transitions or more on some data-parallel rank "
+                                 "(each rank holds its share of the random rollouts; lower learner.length or "
+                                 "gather more)");
+    }
+  }
   // Data-parallel: each rank draws its share of every minibatch from its own data (averaged gradients: the pooled batch).
   const int64_t world = group_ ? group_->world_size() : 1;
   const MultiViewSource source = [&](int64_t full_batch, int64_t length) {

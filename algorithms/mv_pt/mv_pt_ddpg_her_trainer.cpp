@@ -91,7 +91,7 @@ class MvPtDdpgHerTrainer : public Trainer {
       EpisodeBuffer full(full_dims, false, action_dim_);
       const uint64_t rank = group_ ? static_cast<uint64_t>(group_->rank()) : 0;
       random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
-                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts, rank), full,
+                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts, rank << 32), full,
                                              group_.get());
       interactions_ += random_steps_;
       data_ = std::make_unique<EpisodeBuffer>(observation_parts(full, part_dims_, action_dim_));

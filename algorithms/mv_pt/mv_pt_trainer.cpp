@@ -17,8 +17,10 @@
 //   the other view is recorded alongside.
 // interactions() counts every env step: random rollouts and PPO's.
 // Data-parallel (WORLD_SIZE > 1, as DD-PPO): each rank gathers its share of
-// the random rollouts (rollouts r, r + W, ...), steps its own PPO envs and
-// target episodes into its own data, and fits the one model on it (each
+// the random rollouts (as many as rollouts r, r + W, ... of the count, from
+// seeds of its own; rank 0's are the serial run's first), steps its shard
+// of PPO's envs, records target_policy_episodes of its own (so W times the
+// serial run's per iteration), and fits the one model on its data (each
 // rank draws 1/W of every minibatch; gradients averaged); every count is
 // the sum over ranks, so interactions() is the run's on every rank.
 #include <chrono>
@@ -159,7 +161,7 @@ class MvPtTrainer : public Trainer {
       const auto t0 = clock::now();
       const uint64_t rank = group_ ? static_cast<uint64_t>(group_->rank()) : 0;
       random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,
-                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts, rank), buffer_,
+                                             derive_seed(ctx_.seed, RngStream::kRandomRollouts, rank << 32), buffer_,
                                              group_.get());
       interactions_ += random_steps_;
       const auto t1 = clock::now();
@@ -219,8 +221,8 @@ class MvPtTrainer : public Trainer {
   }
 
   void save(CheckpointWriter& ckpt) override {
-    // Episodes still running are not saved: a resumed run starts recording
-    // at its agent's next episode.
+    // With the episodes still running (recorder.), so that a resumed run's
+    // data is the uninterrupted run's.
     ckpt.add_counter("interactions", interactions_);
     ckpt.add_counter("random_steps", random_steps_);
     ckpt.add_counter("started", started_ ? 1 : 0);
@@ -231,6 +233,7 @@ class MvPtTrainer : public Trainer {
     buffer_.save(ckpt, "data.");
     train_tracker_.save(ckpt, "tracker.");
     if (group_) ckpt.add_tensor("data_parallel.view_totals", torch::tensor(view_totals_, torch::kInt64));
+    recorder_->save(ckpt, "recorder.");
   }
 
   void load(CheckpointReader& ckpt) override {
@@ -249,7 +252,8 @@ class MvPtTrainer : public Trainer {
       const torch::Tensor t = ckpt.tensor("data_parallel.view_totals");
       for (int64_t v = 0; v < t.numel(); ++v) view_totals_.push_back(t[v].item<int64_t>());
     }
-    recorder_->clear();
+    // Checkpoints from before the recorder was saved: its episodes start afresh.
+    recorder_->load(ckpt, "recorder.");
   }
 
  private:
