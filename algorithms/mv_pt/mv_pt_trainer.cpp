@@ -150,8 +150,8 @@ class MvPtTrainer : public Trainer {
     std::vector<int64_t> n;
     for (int v = 0; v < num_views; ++v)
       n.push_back(v == c_.policy_view ? interactions_
-                  : group_            ? (static_cast<size_t>(v) < view_totals_.size() ? view_totals_[static_cast<size_t>(v)] : 0)
-                                      : buffer_.transitions(v));
+                  : static_cast<size_t>(v) < view_totals_.size() ? view_totals_[static_cast<size_t>(v)]
+                                                                  : 0);
     return n;
   }
 
@@ -200,11 +200,8 @@ class MvPtTrainer : public Trainer {
 
   json timing() const override {
     const double policy_s = agent_->rollout_seconds() + agent_->update_seconds();
-    std::vector<int64_t> data;  // transitions the model can train on, per view (all ranks')
-    for (int64_t v = 0; v < buffer_.num_views(); ++v) data.push_back(buffer_.transitions(v));
-    if (group_ && view_totals_.size() == data.size()) data = view_totals_;
     return {{"random_rollout_s", random_seconds_},
-            {"model_data_transitions", data},
+            {"model_data_transitions", view_totals_.empty() ? transitions_per_view(buffer_, nullptr) : view_totals_},
             {"rollout_s", agent_->rollout_seconds()},
             {"policy_update_s", agent_->update_seconds()},
             {"model_update_s", model_seconds_},
@@ -247,10 +244,11 @@ class MvPtTrainer : public Trainer {
     model_.load(ckpt, "mvm.");
     buffer_.load(ckpt, "data.");
     train_tracker_.load(ckpt, "tracker.");
-    view_totals_.clear();
+    // One process: its own data (such checkpoints hold no totals).
+    view_totals_ = transitions_per_view(buffer_, nullptr);
     if (group_ && ckpt.has_tensor("data_parallel.view_totals")) {
       const torch::Tensor t = ckpt.tensor("data_parallel.view_totals");
-      for (int64_t v = 0; v < t.numel(); ++v) view_totals_.push_back(t[v].item<int64_t>());
+      for (int64_t v = 0; v < t.numel(); ++v) view_totals_[static_cast<size_t>(v)] = t[v].item<int64_t>();
     }
     // Checkpoints from before the recorder was saved: its episodes start afresh.
     recorder_->load(ckpt, "recorder.");
@@ -290,10 +288,8 @@ class MvPtTrainer : public Trainer {
     return steps;
   }
 
-  // Data-parallel: every view's transitions in all ranks' data (the ranks are in step here).
-  void count_view_data() {
-    if (group_) view_totals_ = transitions_per_view(buffer_, group_.get());
-  }
+  // Every view's transitions in the model's data, all ranks' when data-parallel (the ranks are in step here).
+  void count_view_data() { view_totals_ = transitions_per_view(buffer_, group_.get()); }
 
   void log_model(ScalarWriter& log, const ModelStats& stats) {
     for (const auto& [k, v] : stats) log.write(interactions_, "model/" + k, v);
@@ -314,7 +310,7 @@ class MvPtTrainer : public Trainer {
   std::vector<std::unique_ptr<VecEnv>> target_envs_;  // one per other view (target_policy_episodes > 0)
   int64_t target_calls_ = 0, target_steps_ = 0;
   std::shared_ptr<DataParallelGroup> group_;  // data-parallel ranks (null: one process)
-  std::vector<int64_t> view_totals_;          // data-parallel: count_view_data()
+  std::vector<int64_t> view_totals_;          // count_view_data()
   bool started_ = false;
   bool training_ = false;  // inside a PPO iteration (collection and update), not a test episode
   int64_t interactions_ = 0, random_steps_ = 0;
