@@ -262,10 +262,7 @@ TEST_CASE("distributed: a DD-PPO update on 2 ranks with half the envs each equal
 
 namespace {
 
-int shell(const std::string& cmd) {
-  const int rc = std::system(("bash -c '" + cmd + "'").c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+using mvrl_test::shell;
 
 
 

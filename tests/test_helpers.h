@@ -3,6 +3,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -21,6 +22,12 @@ inline std::string temp_dir(const std::string& name) {
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();
+}
+
+// `cmd` run by bash -c (single quotes inside it must be avoided); its exit status, -1 when killed.
+inline int shell(const std::string& cmd) {
+  const int rc = std::system(("bash -c '" + cmd + "'").c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
 // REQUIRE_THROWS_WITH that the message contains `text`.

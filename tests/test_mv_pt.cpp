@@ -363,10 +363,7 @@ TEST_CASE("mv-pt: a run stopped by a signal mid-way and resumed equals an uninte
   c["mv-pt"]["ppo"]["horizon"] = 64;
   std::ofstream(dir + "/config.json") << c.dump(2);
   const std::string exe = std::string(MVRL_BIN_DIR) + "/mvrl_policy_learning ";
-  auto shell = [](const std::string& cmd) {
-    const int rc = std::system(("bash -c '" + cmd + "'").c_str());
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  };
+  using mvrl_test::shell;
   REQUIRE(shell(exe + dir + "/config.json --out " + dir + "/full > " + dir + "/full.log 2>&1") == 0);
   // SIGTERM once the first checkpoint is written (episodes are running then), then --resume.
   const int stopped = shell(exe + dir + "/config.json --out " + dir + "/cut > " + dir + "/cut.log 2>&1 & q=$!; " +
