@@ -19,7 +19,6 @@ add_library(mvrl_algorithms STATIC
   mv_mb/mv_mb_trainer.cpp
   mv_pt/episode_buffer.cpp
   mv_pt/latent_model.cpp
-  mv_pt/mv_pt_ddpg_her_trainer.cpp
   mv_pt/mv_pt_trainer.cpp
   mv_pt/random_rollouts.cpp
   policy_export.cpp

@@ -7,9 +7,11 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "algorithms/obs_adapter.h"
 #include "algorithms/policy.h"
 #include "core/config.h"
 #include "envs/space.h"
@@ -18,9 +20,22 @@ namespace mvrl {
 
 class CheckpointReader;
 class CheckpointWriter;
-struct ObservationAdapter;
 class ScalarWriter;
-class VecEnv;
+
+// Called after every env step an agent collects: the observation it acted
+// on, the action as the env received it and the step's outcome (MV-PT
+// records the agent's episodes for its model from these).
+using StepObserver = std::function<void(const VecObs& obs, const torch::Tensor& env_action, const VecStep& step)>;
+
+// What an off-policy agent's replay buffer holds when the networks read a
+// representation that keeps learning (MV-PT's encoder): `stored`'s rows, and
+// `encode` turns rows into the networks' input (the adapter's width) when
+// acting in training and when a batch is sampled, so no stored input goes
+// stale. On-policy agents, whose data lives one iteration, ignore it.
+struct ReplayEncoding {
+  ObservationAdapter stored;                                  // over the agent's observed spaces
+  std::function<torch::Tensor(const torch::Tensor&)> encode;  // [N, stored.dim()] -> [N, adapter.dim()]
+};
 
 // Where an agent's time went.
 struct AgentTiming {
@@ -52,6 +67,9 @@ class Agent {
   virtual int64_t interactions() const = 0;
   virtual Policy& policy() = 0;
   virtual AgentTiming timing() const = 0;
+  // What else the agent reports for summary.json (DDPG+HER: its replay's row width).
+  virtual json details() const { return json::object(); }
+  virtual void set_step_observer(StepObserver f) = 0;
   virtual void save(CheckpointWriter& ckpt, const std::string& prefix) = 0;
   virtual void load(CheckpointReader& ckpt, const std::string& prefix) = 0;
 };
@@ -64,9 +82,13 @@ struct AgentRecipe {
   int64_t num_envs = 1;  // training envs per agent
   // The part of the views' observations the agent reads (DDPG+HER: without
   // the goal entries, which enter the networks apart).
+  // These are leading entries of each view's flat observation.
   std::function<std::vector<Space>(const std::vector<Space>& view_spaces)> observed_spaces;
+  // Whether the agent learns from a replay of old data (where `replay` matters).
+  bool off_policy = false;
   std::function<std::unique_ptr<Agent>(const ObservationAdapter& adapter, std::unique_ptr<VecEnv> env,
-                                       int64_t total_interactions, const std::string& tag, uint64_t seed)>
+                                       int64_t total_interactions, const std::string& tag, uint64_t seed,
+                                       std::optional<ReplayEncoding> replay)>
       make;
 };
 

@@ -28,7 +28,7 @@ class PerViewTrainer : public Trainer {
       const auto adapter = ObservationAdapter::single(recipe.observed_spaces(vec->view_spaces()), v);
       agents_.push_back(recipe.make(adapter, std::move(vec), per_agent,
                                     "train/" + ctx.env.view_names[static_cast<size_t>(v)] + "/",
-                                    derive_seed(ctx.seed, RngStream::kTrainEnvs, static_cast<uint64_t>(v))));
+                                    derive_seed(ctx.seed, RngStream::kTrainEnvs, static_cast<uint64_t>(v)), std::nullopt));
     }
   }
 
@@ -72,7 +72,7 @@ class MultiViewTrainer : public Trainer {
     auto vec = make_training_vec_env(ctx.env, ctx.env.schedule, recipe.num_envs);
     const auto adapter = ObservationAdapter::concat(recipe.observed_spaces(vec->view_spaces()), indicator);
     agent_ = recipe.make(adapter, std::move(vec), ctx.total_interactions, "train/",
-                         derive_seed(ctx.seed, RngStream::kTrainEnvs));
+                         derive_seed(ctx.seed, RngStream::kTrainEnvs), std::nullopt);
   }
 
   int64_t interactions() const override { return interactions_; }

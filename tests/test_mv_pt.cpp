@@ -171,6 +171,53 @@ TEST_CASE("mv-pt: MV-PT with DDPG+HER refits its encoder on agent data", "[mv_pt
   REQUIRE(timing["replay_row_dim"] == 6);  // raw observation parts, encoded at sample time (latent_dim 4)
 }
 
+TEST_CASE("mv-pt: with DDPG+HER the same trainer records target episodes and keeps them through a checkpoint",
+          "[mv_pt]") {
+  // One MV-PT over either agent: target_policy_episodes, written for PPO,
+  // works with DDPG+HER too, and its data (the other view's observation part)
+  // and counts survive save and load.
+  json env = {{"name", "parking"},
+              {"options", {{"layout", "2019"}, {"max_episode_steps", 10}}},
+              {"views", {{{"name", "original"}, {"type", "identity"}}, {{"name", "noisy"}, {"type", "paper_noisy"}}}}};
+  ConfigReader er(env, "env");
+  const EnvConfig cfg = read_env_config(er);
+  const json section = {{"random_rollouts", 2},
+                        {"pretrain_iterations", 1},
+                        {"model_iterations", 1},
+                        {"model_every", 10},
+                        {"target_policy_episodes", 1},
+                        {"model", {{"latent_dim", 4}, {"hidden", {16}}, {"learner", {{"length", 4}, {"batch", 4}}}}},
+                        {"ddpg-her",
+                         {{"hidden", {16}}, {"batch_size", 8}, {"batches", 1}, {"cycles", 1}, {"steps_per_cycle", 1}}}};
+  auto make = [&] {
+    ConfigReader r(section, "mv-pt-ddpg-her");
+    return make_trainer("mv-pt-ddpg-her", r, TrainerContext{cfg, 0, 1000});
+  };
+  auto t = make();
+  const std::string dir = mvrl_test::temp_dir("mvpt_ddpg_target");
+  ScalarWriter log(dir + "/scalars.csv");
+  t->train_until(1, log);
+  REQUIRE(t->interactions() == 20);
+  t->train_until(30, log);  // ten one-step cycles, then one target episode of at most 10 steps
+  const json timing = t->timing();
+  const int64_t target = timing["target_policy_interactions"];
+  REQUIRE(target >= 1);
+  REQUIRE(target <= 10);
+  REQUIRE(t->interactions() == 30 + target);
+  const std::vector<int64_t> data = timing["model_data_transitions"];
+  REQUIRE(data[1] == 20 + target);  // the target episode reached the other view's data
+  REQUIRE(t->view_interactions(2) == std::vector<int64_t>{t->interactions(), 20 + target});
+  CheckpointWriter w("mv-pt-ddpg-her");
+  t->save(w);
+  w.save(dir + "/ckpt.pt");
+  auto u = make();
+  CheckpointReader r(dir + "/ckpt.pt");
+  u->load(r);
+  REQUIRE(u->interactions() == t->interactions());
+  REQUIRE(u->timing()["target_policy_interactions"] == target);
+  REQUIRE(u->timing()["model_data_transitions"] == timing["model_data_transitions"]);
+}
+
 TEST_CASE("mv-pt: target_policy_episodes records whole episodes of the policy for the other view and counts them",
           "[mv_pt]") {
   const EnvConfig env = two_view_cartpole();

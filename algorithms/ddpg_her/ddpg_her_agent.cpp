@@ -169,6 +169,8 @@ torch::Tensor DdpgHerAgent::actions(const torch::Tensor& obs, const torch::Tenso
   return u + pick * (random - u);
 }
 
+json DdpgHerAgent::details() const { return {{"replay_row_dim", buffer_->obs_dim()}}; }
+
 torch::Tensor DdpgHerAgent::to_env_actions(const torch::Tensor& unit) const {
   return action_low_ + (unit + 1.0) * 0.5 * (action_high_ - action_low_);
 }
@@ -176,7 +178,9 @@ torch::Tensor DdpgHerAgent::to_env_actions(const torch::Tensor& unit) const {
 void DdpgHerAgent::collect_step() {
   const GoalObs cur = split_goal_obs(obs_, stored_adapter(), goal_dim_);
   const torch::Tensor u = actions(features(cur.obs), cur.desired, /*explore=*/true);
-  VecStep s = env_->step(to_env_actions(u));
+  const torch::Tensor env_action = to_env_actions(u);
+  VecStep s = env_->step(env_action);
+  if (step_observer_) step_observer_(obs_, env_action, s);
   GoalObs next = split_goal_obs(s.obs, stored_adapter(), goal_dim_);
   // An episode's last transition ends in its final observation, not the next episode's first.
   const auto ended = (s.terminated | s.truncated);
@@ -397,10 +401,12 @@ AgentRecipe ddpg_her_agent_recipe(const DdpgHerConfig& config, const EnvConfig& 
   const int64_t goal_dim = as_goal_env(*proto)->goal_dim();
   AgentRecipe r;
   r.num_envs = config.rollouts;
+  r.off_policy = true;
   r.observed_spaces = [goal_dim](const std::vector<Space>& views) { return observation_part_spaces(views, goal_dim); };
   r.make = [config, proto](const ObservationAdapter& adapter, std::unique_ptr<VecEnv> vec, int64_t total,
-                           const std::string& tag, uint64_t seed) -> std::unique_ptr<Agent> {
-    return std::make_unique<DdpgHerAgent>(config, adapter, proto, std::move(vec), total, tag, seed);
+                           const std::string& tag, uint64_t seed,
+                           std::optional<ReplayEncoding> replay) -> std::unique_ptr<Agent> {
+    return std::make_unique<DdpgHerAgent>(config, adapter, proto, std::move(vec), total, tag, seed, std::move(replay));
   };
   return r;
 }

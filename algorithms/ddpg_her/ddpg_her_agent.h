@@ -41,18 +41,8 @@ GoalObs split_goal_obs(const VecObs& obs, const ObservationAdapter& adapter, int
 // The views' spaces with the goal entries removed, for building the adapter.
 std::vector<Space> observation_part_spaces(const std::vector<Space>& view_spaces, int64_t goal_dim);
 
-// What the replay buffer holds when it is not what the networks read. By
-// default the buffer stores the adapter's output. With a ReplayEncoding it
-// stores `stored`'s rows and `encode` turns rows into the networks' input
-// (adapter.dim() wide) when acting in training and when a batch is sampled:
-// MV-PT stores the policy view's raw observation part and encodes it with
-// its current encoder, which keeps learning on the agent's data (paper
-// algorithm 2, line 4), so no stored latent goes stale.
-struct ReplayEncoding {
-  ObservationAdapter stored;                                  // over the observation parts
-  std::function<torch::Tensor(const torch::Tensor&)> encode;  // [N, stored.dim()] -> [N, adapter.dim()]
-};
-
+// By default the replay buffer stores the adapter's output; with a
+// ReplayEncoding (agent.h) it stores raw rows and encodes them when read.
 class DdpgHerAgent;
 
 class DdpgHerPolicy : public Policy {
@@ -106,6 +96,8 @@ class DdpgHerAgent : public Agent {
   // Called with every episode the agent stores (rows as the buffer holds
   // them, actions in [-1, 1]), after it is stored.
   void set_episode_observer(std::function<void(const HerEpisode&)> f) { observer_ = std::move(f); }
+  void set_step_observer(StepObserver f) override { step_observer_ = std::move(f); }
+  json details() const override;
 
   void save(CheckpointWriter& ckpt, const std::string& prefix) override;
   void load(CheckpointReader& ckpt, const std::string& prefix) override;
@@ -129,6 +121,7 @@ class DdpgHerAgent : public Agent {
   ObservationAdapter adapter_;
   std::optional<ReplayEncoding> replay_;
   std::function<void(const HerEpisode&)> observer_;
+  StepObserver step_observer_;
   std::shared_ptr<const Env> env_proto_;
   const GoalEnv* goal_env_;
   std::unique_ptr<VecEnv> env_;

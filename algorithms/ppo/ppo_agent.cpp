@@ -508,8 +508,9 @@ AgentRecipe ppo_agent_recipe(const PpoConfig& config) {
   const auto group = data_parallel_group();
   r.num_envs = config.num_envs / (group ? group->world_size() : 1);
   r.observed_spaces = [](const std::vector<Space>& views) { return views; };
+  // Its rollouts live one iteration: it stores what the adapter gives and needs no ReplayEncoding.
   r.make = [config](const ObservationAdapter& adapter, std::unique_ptr<VecEnv> env, int64_t total,
-                    const std::string& tag, uint64_t seed) -> std::unique_ptr<Agent> {
+                    const std::string& tag, uint64_t seed, std::optional<ReplayEncoding>) -> std::unique_ptr<Agent> {
     return std::make_unique<PpoAgent>(config, adapter, std::move(env), total, tag, seed);
   };
   return r;

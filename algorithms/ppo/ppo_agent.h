@@ -76,8 +76,7 @@ class PpoAgent : public Agent {
 
   // Called after every rollout step with the observation acted on, the
   // action and the step's outcome (MV-PT keeps the agent's data for its model).
-  using StepObserver = std::function<void(const VecObs& obs, const torch::Tensor& action, const VecStep& step)>;
-  void set_step_observer(StepObserver f) { observer_ = std::move(f); }
+  void set_step_observer(StepObserver f) override { observer_ = std::move(f); }
 
   // DD-PPO (Wijmans et al. 2020): this agent is one rank of `group`. Its
   // envs are its shard of the run's envs (seeded as envs rank * N ... of a
