@@ -13,6 +13,7 @@ add_library(mvrl_envs STATIC
   pong/collect.cpp
   pong/dataset.cpp
   pong/game.cpp
+  pong/pong_bench.cpp
   pong/pong_env.cpp
   pong/sequence_loader.cpp
   registry.cpp

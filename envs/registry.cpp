@@ -12,7 +12,9 @@
 #include "envs/goal_env.h"
 #include "envs/parking/parking_env.h"
 #include "envs/pendulum.h"
+#include "envs/pong/pong_bench.h"
 #include "envs/pong/pong_env.h"
+#include "envs/task_model.h"
 #include "envs/views/pong_views.h"
 
 namespace mvrl {
@@ -39,21 +41,25 @@ json pong_paper_views(const std::vector<std::string>& names) {
 Registry<EnvRegistration>& registry() {
   static Registry<EnvRegistration> r({
       {"cartpole",
-       {[](ConfigReader& o) -> std::unique_ptr<Env> {
+       EnvRegistration([](ConfigReader& o) -> std::unique_ptr<Env> {
          CartpoleOptions c;
          c.version = o.string("version", c.version, {"v0", "v1"});
          c.max_episode_steps = o.integer("max_episode_steps", c.max_episode_steps, Range::at_least(0));
          return std::make_unique<Cartpole>(c);
-       }}},
+       })
+           .with_task_model([](TaskReward reward) {
+             return reward == TaskReward::kShaped ? cartpole_shaped_task_model() : cartpole_task_model();
+           })},
       {"pendulum",
-       {[](ConfigReader& o) -> std::unique_ptr<Env> {
+       EnvRegistration([](ConfigReader& o) -> std::unique_ptr<Env> {
          PendulumOptions p;
          p.gravity = o.number("gravity", p.gravity, Range::positive());
          p.max_episode_steps = o.integer("max_episode_steps", p.max_episode_steps, Range::at_least(1));
          return std::make_unique<Pendulum>(p);
-       }}},
+       })
+           .with_task_model([](TaskReward) { return pendulum_task_model(); })},
       {"pong",
-       {[](ConfigReader& o) -> std::unique_ptr<Env> {
+       EnvRegistration([](ConfigReader& o) -> std::unique_ptr<Env> {
          PongOptions p;
          p.obs = o.choice("obs", p.obs, pong_obs_names());
          p.frame_skip = static_cast<int>(o.integer("frame_skip", p.frame_skip, Range::closed(1, 16)));
@@ -68,7 +74,8 @@ Registry<EnvRegistration>& registry() {
        },
         {},
         pong_paper_views,
-        {"all"}}},
+        {"all"})
+           .with_benchmark(pong::benchmark)},
       {"parking",
        {[](ConfigReader& o) -> std::unique_ptr<Env> {
          ParkingOptions p;
@@ -126,6 +133,8 @@ void register_env(const std::string& name, EnvRegistration registration) {
 std::vector<std::string> env_names() { return registry().names(); }
 
 std::vector<EnvFlag> env_flags(const std::string& name) { return registry().get(name, "env").flags; }
+TaskModelFactory env_task_model(const std::string& name) { return registry().get(name, "env").task_model; }
+EnvBenchmark env_benchmark(const std::string& name) { return registry().get(name, "env").benchmark; }
 
 void apply_env_flag(json& options, const EnvFlag& flag, const std::string& text) {
   json out = json::array();

@@ -38,22 +38,54 @@ struct EnvFlag {
 // views: "original" (identity) and "noisy" (paper_noisy).
 using NamedViews = std::function<json(const std::vector<std::string>& names)>;
 
+// Planning in a model (MV-MB, the GP and MLP baselines) scores predicted
+// observations with the env's task model (envs/task_model.h).
+struct TaskModel;
+enum class TaskReward;
+using TaskModelFactory = std::function<TaskModel(TaskReward reward)>;
+
+struct EnvConfig;
+// What `mvrl_env bench` is asked for (steps <= 0: the benchmark's own default).
+struct EnvBenchOptions {
+  int64_t steps = 0;
+  int num_envs = 1;
+  int threads = 1;
+  uint64_t seed = 0;
+};
+// An env's own throughput benchmark, one JSON line's content, for envs whose
+// cost lies apart from the generic env/VecEnv loop (Pong: the game alone).
+using EnvBenchmark = std::function<json(const EnvConfig& config, const EnvBenchOptions& options)>;
+
 struct EnvRegistration {
   EnvRegistration() = default;
   EnvRegistration(EnvFactory make, std::vector<EnvFlag> flags = {}, NamedViews views = {},
                   std::vector<std::string> default_views = {"original", "noisy"})
       : make(std::move(make)), flags(std::move(flags)), views(std::move(views)),
         default_views(std::move(default_views)) {}
+  EnvRegistration& with_task_model(TaskModelFactory f) {
+    task_model = std::move(f);
+    return *this;
+  }
+  EnvRegistration& with_benchmark(EnvBenchmark f) {
+    benchmark = std::move(f);
+    return *this;
+  }
   EnvFactory make;
   std::vector<EnvFlag> flags;
   NamedViews views;  // empty: the paper's vector views
   std::vector<std::string> default_views{"original", "noisy"};
+  TaskModelFactory task_model;  // empty: the env cannot be planned in
+  EnvBenchmark benchmark;       // empty: mvrl_env bench's generic loop
 };
 
 void register_env(const std::string& name, EnvFactory factory);
 void register_env(const std::string& name, EnvRegistration registration);
 std::vector<std::string> env_names();
 std::vector<EnvFlag> env_flags(const std::string& name);
+// The env's task model factory (empty when it has none); throws for an unknown env.
+TaskModelFactory env_task_model(const std::string& name);
+// The env's own benchmark (empty when it has none); throws for an unknown env.
+EnvBenchmark env_benchmark(const std::string& name);
 // Sets options[flag.option] from FLAG's text ("0.1,-0.2,0"); errors name the flag.
 void apply_env_flag(json& options, const EnvFlag& flag, const std::string& text);
 // The view objects of an env section for the names ({} = the env's defaults).

@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "core/registry.h"
-
 #include "envs/cartpole.h"
 #include "envs/pendulum.h"
+#include "envs/registry.h"
 
 namespace mvrl {
 
@@ -58,33 +57,16 @@ TaskModel pendulum_task_model() {
   return t;
 }
 
-namespace {
-
-Registry<TaskModelFactory>& task_models() {
-  static Registry<TaskModelFactory> r({
-      {"cartpole",
-       [](TaskReward reward) {
-         return reward == TaskReward::kShaped ? cartpole_shaped_task_model() : cartpole_task_model();
-       }},
-      {"pendulum", [](TaskReward) { return pendulum_task_model(); }},
-  });
-  return r;
-}
-
-}  // namespace
-
-void register_task_model(const std::string& env_name, TaskModelFactory factory) {
-  task_models().add(env_name, std::move(factory));
-}
-
 TaskModel make_task_model(const std::string& env_name, TaskReward reward) {
-  const auto names = task_models().names();
-  std::string known;
-  for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-  if (std::find(names.begin(), names.end(), env_name) == names.end())
+  const TaskModelFactory factory = env_task_model(env_name);  // throws for an unknown env
+  if (!factory) {
+    std::string known;
+    for (const auto& n : env_names())
+      if (env_task_model(n)) known += (known.empty() ? "" : ", ") + n;
     throw std::invalid_argument("no task model for env \"" + env_name + "\" (planning needs one; available: " + known +
                                 ")");
-  return task_models().get(env_name, "task model")(reward);
+  }
+  return factory(reward);
 }
 
 }  // namespace mvrl

@@ -49,11 +49,10 @@ inline const std::vector<std::pair<std::string, TaskReward>>& task_reward_names(
   return names;
 }
 
-// An env that can be planned in registers its task model under its registry
-// name, one line beside its register_env (built in: cartpole, pendulum).
-using TaskModelFactory = std::function<TaskModel(TaskReward reward)>;
-void register_task_model(const std::string& env_name, TaskModelFactory factory);
-// Throws std::invalid_argument for envs without one, naming those that have one.
+// An env that can be planned in gives its task model in its registration
+// (EnvRegistration::with_task_model, envs/registry.h; built in: cartpole,
+// pendulum). Throws std::invalid_argument for envs without one, naming those
+// that have one.
 TaskModel make_task_model(const std::string& env_name, TaskReward reward = TaskReward::kTask);
 
 }  // namespace mvrl

@@ -5,6 +5,7 @@
 
 #include "algorithms/planning/planner.h"
 #include "envs/cartpole.h"
+#include "envs/pendulum.h"
 #include "envs/registry.h"
 #include "envs/task_model.h"
 #include "test_helpers.h"
@@ -191,9 +192,18 @@ TEST_CASE("planning: the shaped Cartpole reward ranks states inside the threshol
   REQUIRE(make_task_model("pendulum", TaskReward::kShaped).reward(up, torch::zeros({1, 1})).item<double>() ==
           Approx(make_task_model("pendulum").reward(up, torch::zeros({1, 1})).item<double>()));
   MVRL_REQUIRE_THROWS_CONTAINING(parse_choice("reward", "dense", task_reward_names()), "unknown reward \"dense\"");
-  // A new env registers its task model with one line.
-  register_task_model("corridor_planning_test", [](TaskReward) { return pendulum_task_model(); });
-  REQUIRE(make_task_model("corridor_planning_test").reward);
+  // A new env gives its task model in its registration: planning finds it
+  // by the env's name, and an env registered without one is refused by name.
+  register_env("corridor_planning_test",
+               EnvRegistration([](ConfigReader&) -> std::unique_ptr<Env> { return std::make_unique<Pendulum>(); })
+                   .with_task_model([](TaskReward) { return pendulum_task_model(); }));
+  register_env("corridor_unplanned_test", [](ConfigReader&) -> std::unique_ptr<Env> { return std::make_unique<Pendulum>(); });
+  const TaskModel added = make_task_model("corridor_planning_test");
+  REQUIRE(added.reward(up, torch::zeros({1, 1})).item<double>() ==
+          Approx(make_task_model("pendulum").reward(up, torch::zeros({1, 1})).item<double>()));
+  MVRL_REQUIRE_THROWS_CONTAINING(make_task_model("corridor_unplanned_test"),
+                                 "no task model for env \"corridor_unplanned_test\" (planning needs one; available: "
+                                 "cartpole, corridor_planning_test, pendulum)");
 }
 
 TEST_CASE("planning: MPC with each planner balances the true Cartpole", "[planning]") {
