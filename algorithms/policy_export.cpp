@@ -55,7 +55,45 @@ std::string PolicyScript::mlp(const std::string& name, MlpImpl& mlp, const std::
   return x;
 }
 
-void PolicyScript::returns(const std::string& expression) { result_ = expression; }
+void PolicyScript::returns(const std::string& expression) {
+  result_ = on_action_.empty() ? expression : let("action", expression);
+  // A hook may add more (a state step), never another result.
+  auto hooks = std::move(on_action_);
+  on_action_.clear();
+  for (auto& hook : hooks) hook(*this, result_);
+}
+
+void PolicyScript::on_action(std::function<void(PolicyScript&, const std::string& action)> hook) {
+  on_action_.push_back(std::move(hook));
+}
+
+int PolicyScript::add_state(int64_t width) {
+  state_widths_.push_back(width);
+  state_out_.emplace_back();
+  return static_cast<int>(state_widths_.size()) - 1;
+}
+
+std::string PolicyScript::state_in(int slot) const { return "state[" + std::to_string(slot) + "]"; }
+
+void PolicyScript::set_state_out(int slot, const std::string& expression) {
+  state_out_.at(static_cast<size_t>(slot)) = expression;
+}
+
+std::pair<std::string, std::string> PolicyScript::lstm_cell(const std::string& name, const torch::Tensor& w_ih,
+                                                            const torch::Tensor& w_hh, const torch::Tensor& b_ih,
+                                                            const torch::Tensor& b_hh, const std::string& x,
+                                                            const std::string& h, const std::string& c) {
+  // As ATen's LSTMCell on the CPU: linear_hh(h) + linear_ih(x), the gates in
+  // the order i, f, g, o, c' = f c + i g, h' = o tanh(c').
+  const std::string gates = let("gates", "torch.linear(" + h + ", " + tensor(name + "_w_hh", w_hh) + ", " +
+                                             tensor(name + "_b_hh", b_hh) + ") + torch.linear(" + x + ", " +
+                                             tensor(name + "_w_ih", w_ih) + ", " + tensor(name + "_b_ih", b_ih) + ")");
+  const std::string g = let("g", gates + ".chunk(4, 1)");
+  const std::string c2 =
+      let("c", "torch.sigmoid(" + g + "[1]) * " + c + " + torch.sigmoid(" + g + "[0]) * torch.tanh(" + g + "[2])");
+  const std::string h2 = let("h", "torch.sigmoid(" + g + "[3]) * torch.tanh(" + c2 + ")");
+  return {h2, c2};
+}
 
 std::string PolicyScript::normalized(const std::string& name, const ObsNormalizerImpl& norm, const std::string& x) {
   // As ObsNormalizerImpl::normalize, with the scale computed the same way.
@@ -83,21 +121,37 @@ std::string PolicyScript::adapted(const ObservationAdapter& adapter, const std::
 
 std::string PolicyScript::source() const {
   std::ostringstream s;
-  s << "def forward(self, views: List[Tensor], present: Tensor) -> Tensor:\n";
+  if (!stateful()) {
+    s << "def forward(self, views: List[Tensor], present: Tensor) -> Tensor:\n";
+  } else {
+    s << "def initial_state(self, n: int) -> List[Tensor]:\n    return [";
+    for (size_t i = 0; i < state_widths_.size(); ++i) s << (i ? ", " : "") << "torch.zeros(n, " << state_widths_[i] << ")";
+    s << "]\n\n";
+    s << "def forward(self, views: List[Tensor], present: Tensor, state: List[Tensor]) -> Tuple[Tensor, List[Tensor]]:\n";
+  }
   s << "    n = present.size(0)\n";
   for (const auto& l : lines_) s << "    " << l << "\n";
-  s << "    return " << result_ << "\n";
+  if (!stateful()) {
+    s << "    return " << result_ << "\n";
+  } else {
+    s << "    return (" << result_ << ", [";
+    for (size_t i = 0; i < state_out_.size(); ++i) s << (i ? ", " : "") << state_out_[i];
+    s << "])\n";
+  }
   return s.str();
 }
 
 torch::jit::Module PolicyScript::module(const std::vector<std::string>& view_names) const {
   if (result_.empty()) throw std::logic_error("PolicyScript: the policy wrote no result");
+  for (size_t i = 0; i < state_out_.size(); ++i)
+    if (state_out_[i].empty()) throw std::logic_error("PolicyScript: state " + std::to_string(i) + " has no next value");
   torch::jit::Module m("mvrl_policy");
   for (const auto& [name, t] : buffers_) m.register_buffer(name, t);
   c10::List<std::string> names;
   for (const auto& v : view_names) names.push_back(v);
   m.register_attribute("view_names", c10::ListType::create(c10::StringType::get()), names);
   m.register_attribute("discrete_actions", c10::BoolType::get(), action_space_.is_discrete());
+  m.register_attribute("stateful", c10::BoolType::get(), stateful());
   try {
     m.define(source());
   } catch (const std::exception& e) {

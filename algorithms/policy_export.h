@@ -7,6 +7,14 @@
 //     present: Tensor [B, V], 1 where a view is observed (MV-MF's indicator reads it)
 //     action:  int64 [B] (Discrete) or float [B, A] (Box): act(obs, deterministic = true)
 //
+// A policy with memory (recurrent PPO's LSTM, MV-PT's filtering posterior,
+// which reads the model's memory) carries it between calls instead
+// (attribute `stateful` true):
+//
+//   state = module.initial_state(B)                  # List[Tensor], zeros
+//   action, state = module.forward(views, present, state)
+//
+// and a row's state is set to zeros where an episode starts.
 // A Policy writes its computation with PolicyScript's helpers
 // (Policy::to_script); the module holds the weights as buffers.
 #pragma once
@@ -37,8 +45,24 @@ class PolicyScript {
   // The layers of `mlp` applied to `x` (its weights become buffers <name>_<i>_w/_b).
   std::string mlp(const std::string& name, MlpImpl& mlp, const std::string& x);
   std::string linear(const std::string& name, torch::nn::LinearImpl& layer, const std::string& x);
-  // forward returns `expression`.
+  // forward returns `expression`; then the on_action hooks run.
   void returns(const std::string& expression);
+  // Runs `hook` with the action's local once the policy has written it (a
+  // representation whose memory steps on the action: MV-PT's filtering).
+  void on_action(std::function<void(PolicyScript&, const std::string& action)> hook);
+
+  // A state slot of `width` floats per row carried between calls (zeros at
+  // an episode's start): returns its index; state_in gives this call's
+  // value, set_state_out the next call's.
+  int add_state(int64_t width);
+  std::string state_in(int slot) const;
+  void set_state_out(int slot, const std::string& expression);
+  // One LSTM step as torch's LSTM cell computes it (gates i, f, g, o):
+  // returns the locals (h', c').
+  std::pair<std::string, std::string> lstm_cell(const std::string& name, const torch::Tensor& w_ih,
+                                                const torch::Tensor& w_hh, const torch::Tensor& b_ih,
+                                                const torch::Tensor& b_hh, const std::string& x,
+                                                const std::string& h, const std::string& c);
   // What `adapter` makes of the views (ObservationAdapter::encode), each view
   // j given as the expression views[j] (flat float [n, d_j]). Custom
   // adapters (a learned representation) are not scriptable here.
@@ -53,8 +77,10 @@ class PolicyScript {
 
   // The module, its forward defined; metadata attributes: view_names, action_kind.
   torch::jit::Module module(const std::vector<std::string>& view_names) const;
-  // forward's source, for the error message of a script that does not compile.
+  // The methods' source (forward, and initial_state when stateful), for the
+  // error message of a script that does not compile.
   std::string source() const;
+  bool stateful() const { return !state_widths_.empty(); }
 
  private:
   std::vector<Space> view_spaces_;
@@ -62,6 +88,9 @@ class PolicyScript {
   std::vector<std::pair<std::string, torch::Tensor>> buffers_;
   std::vector<std::string> lines_;
   std::string result_;
+  std::vector<std::function<void(PolicyScript&, const std::string&)>> on_action_;
+  std::vector<int64_t> state_widths_;
+  std::vector<std::string> state_out_;
   int locals_ = 0;
 };
 

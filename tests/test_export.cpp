@@ -1,6 +1,7 @@
 // mvrl_export's TorchScript: loaded with torch::jit::load, it acts as the
 // run's policy does (deterministic), bit for bit, for PPO per view, MV-MF
-// and MV-PT on a discrete env, PPO on a continuous one, and DDPG+HER per
+// and MV-PT on a discrete env, PPO on a continuous one, recurrent PPO and
+// MV-PT with the filtering posterior (stateful scripts), and DDPG+HER per
 // view and MV-MF with DDPG+HER on Parking.
 #include <catch2/catch.hpp>
 
@@ -42,27 +43,51 @@ std::string train(const std::string& config, const std::string& methods, int64_t
 // Steps the run's test env with the policy and checks the script's action at
 // every step; `schedule` replaces the method's own test schedule for `view`.
 void check_round_trip(const std::string& root, const std::string& method, int view, const std::string& file,
-                      const std::optional<ViewSchedule>& schedule = std::nullopt) {
+                      const std::optional<ViewSchedule>& schedule = std::nullopt, bool expect_stateful = false) {
   TrainedRun run = load_trained_run(find_run_dir(root, method));
   auto probe = make_multi_view_env(run.env);
   Policy& policy = run.trainer->policy_for_view(view);
   export_policy(policy, probe->view_spaces(), probe->action_space(), run.env.view_names, file);
   torch::jit::Module script = torch::jit::load(file);
   CHECK(script.attr("discrete_actions").toBool() == probe->action_space().is_discrete());
+  const bool stateful = script.attr("stateful").toBool();
   VecEnv vec([&] { return make_multi_view_env(run.env, schedule ? *schedule : run.trainer->eval_schedule(view)); }, 3);
   VecObs obs = vec.reset(11);
   torch::NoGradGuard no_grad;
-  for (int t = 0; t < 60; ++t) {
+  // A stateful script carries its state as the policy does, zeroed where an episode starts.
+  c10::List<torch::Tensor> state;
+  if (stateful) state = c10::impl::toTypedList<torch::Tensor>(script.run_method("initial_state", 3).toList());
+  policy.episode_start(torch::ones({3}, torch::kBool));
+  int episodes = 0;
+  // A stateful policy runs on until an episode has ended (Cartpole truncates at 200 steps).
+  for (int t = 0; t < 60 || (stateful && episodes == 0 && t < 1000); ++t) {
     const torch::Tensor want = policy.act(obs, true);
     c10::List<torch::Tensor> views;
     for (const auto& v : obs.views) views.push_back(v);
-    const torch::Tensor got = script.forward({views, obs.present}).toTensor();
+    torch::Tensor got;
+    if (stateful) {
+      auto out = script.forward({views, obs.present, state}).toTuple();
+      got = out->elements()[0].toTensor();
+      state = c10::impl::toTypedList<torch::Tensor>(out->elements()[1].toList());
+    } else {
+      got = script.forward({views, obs.present}).toTensor();
+    }
     INFO(method << " view " << view << " step " << t);
     REQUIRE(got.sizes() == want.sizes());
     REQUIRE(got.scalar_type() == want.scalar_type());
     REQUIRE(torch::equal(got, want));
-    obs = vec.step(want).obs;
+    VecStep s = vec.step(want);
+    const torch::Tensor starts = s.terminated.logical_or(s.truncated);
+    episodes += static_cast<int>(starts.sum().item<int64_t>());
+    policy.episode_start(starts);
+    if (stateful) {
+      const torch::Tensor keep = (~starts).to(torch::kFloat32).unsqueeze(1);
+      for (size_t i = 0; i < state.size(); ++i) state.set(i, state.get(i) * keep);
+    }
+    obs = std::move(s.obs);
   }
+  CHECK(stateful == expect_stateful);
+  if (stateful) CHECK(episodes > 0);  // the reset of a row's state was exercised
 }
 
 }  // namespace
@@ -82,6 +107,20 @@ TEST_CASE("export: the TorchScript policy acts as the trained one, bit for bit",
   const std::string hopper_dir = mvrl_test::temp_dir("export_hopper");
   const std::string hopper = train("hopper_ppo.json", R"(["ppo"])", 2048, hopper_dir);
   check_round_trip(hopper, "ppo", 1, hopper_dir + "/ppo.pt");
+}
+
+TEST_CASE("export: policies with memory carry it as the script's state, bit for bit", "[export]") {
+  // Recurrent PPO (the actor's LSTM cell) and MV-PT with the filtering
+  // posterior (the model's memory, stepped on the action), in the policy
+  // view and in the view the policy never trained in.
+  const std::string dir = mvrl_test::temp_dir("export_recurrent");
+  const std::string ppo = train("cartpole_ppo.json", R"(["ppo"])", 2048, dir, {{"ppo", {{"recurrent", true}}}});
+  for (int view : {0, 1}) check_round_trip(ppo, "ppo", view, dir + "/ppo.pt", std::nullopt, true);
+  const std::string mvpt_dir = mvrl_test::temp_dir("export_filtering");
+  const std::string mvpt =
+      train("cartpole_mvpt.json", R"(["mv-pt"])", 2048, mvpt_dir,
+            {{"mv-pt", {{"model", {{"filtering_posterior", true}, {"learner", {{"objective", "elbo"}}}}}}}});
+  for (int view : {0, 1}) check_round_trip(mvpt, "mv-pt", view, mvpt_dir + "/mvpt.pt", std::nullopt, true);
 }
 
 TEST_CASE("export: a policy that cannot be written says so", "[export]") {

@@ -121,8 +121,16 @@ torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs, bool sa
 }
 
 std::string LatentModel::to_script(PolicyScript& s, int64_t preferred) const {
-  if (filtering())
-    throw std::invalid_argument("MV-PT with the filtering posterior (its memory) cannot be exported to TorchScript yet");
+  // The filtering posterior reads the memory's h_{t-1}: the memory's (h, c)
+  // become the script's state, stepped on the posterior mean and the action
+  // once the policy has chosen it (LatentTracker::advance).
+  MultiViewModelImpl& m = *model_.ptr();
+  int h_slot = -1, c_slot = -1;
+  if (filtering()) {
+    h_slot = s.add_state(options_.memory_hidden);
+    c_slot = s.add_state(options_.memory_hidden);
+  }
+  const int64_t k = latent_dim();
   std::vector<std::string> latents;
   for (int64_t v = 0; v < num_views(); ++v) {
     auto* vae = dynamic_cast<MlpVAEImpl*>(&model_->view_model(v));
@@ -133,7 +141,19 @@ std::string LatentModel::to_script(PolicyScript& s, int64_t preferred) const {
     const std::string denom = s.tensor(tag + "_scale", std_[static_cast<size_t>(v)] * options_.decoder_std);
     const std::string x = s.let("x", "(views[" + std::to_string(v) + "].reshape(n, -1).float() - " + mean +
                                          ") / " + denom);
-    latents.push_back(s.linear(tag + "_posterior_mean", *vae->posterior->mean, s.mlp(tag + "_encoder", *vae->encoder, x)));
+    const std::string features = s.mlp(tag + "_encoder", *vae->encoder, x);
+    std::string z = s.linear(tag + "_posterior_mean", *vae->posterior->mean, features);
+    if (filtering()) {
+      // MultiViewModel::posterior: the filter corrects q(s | o) from [mean, log_std, h].
+      GaussianHeadImpl& head = *vae->posterior;
+      const std::string log_std = s.let(
+          "log_std", "torch.clamp(" + s.linear(tag + "_posterior_log_std", *head.log_std_layer, features) + ", " +
+                         script_number(head.options.min_log_std()) + ", " + script_number(head.options.max_log_std()) + ")");
+      const std::string delta =
+          s.mlp(tag + "_filter", *m.filter, s.let("x", "torch.cat([" + z + ", " + log_std + ", " + s.state_in(h_slot) + "], -1)"));
+      z = s.let("z", z + " + " + delta + ".narrow(-1, 0, " + std::to_string(k) + ")");
+    }
+    latents.push_back(z);
   }
   // inferring_view() in "all" mode, from the presence mask.
   const std::string p = std::to_string(preferred);
@@ -144,7 +164,24 @@ std::string LatentModel::to_script(PolicyScript& s, int64_t preferred) const {
                                                 ", " + p + "))");
   std::string stacked;
   for (const auto& l : latents) stacked += (stacked.empty() ? "" : ", ") + l;
-  return s.let("z", "torch.stack([" + stacked + "], 1)[torch.arange(n), " + chosen + "]");
+  const std::string z = s.let("z", "torch.stack([" + stacked + "], 1)[torch.arange(n), " + chosen + "]");
+  if (filtering()) {
+    LatentMemoryImpl& memory = *m.memory;
+    const int64_t actions = memory.options.action_dim();
+    const bool discrete = memory.options.discrete();
+    s.on_action([&memory, z, h_slot, c_slot, actions, discrete](PolicyScript& s, const std::string& action) {
+      // LatentMemory::step's input [s, a], a one-hot where discrete.
+      const std::string a = discrete ? "torch.one_hot(" + action + ".long(), " + std::to_string(actions) + ").float()"
+                                     : action + ".float()";
+      auto params = memory.lstm->named_parameters();
+      const auto [h2, c2] = s.lstm_cell("memory_lstm", params["weight_ih_l0"], params["weight_hh_l0"],
+                                        params["bias_ih_l0"], params["bias_hh_l0"], s.let("x", "torch.cat([" + z + ", " + a + "], 1)"),
+                                        s.state_in(h_slot), s.state_in(c_slot));
+      s.set_state_out(h_slot, h2);
+      s.set_state_out(c_slot, c2);
+    });
+  }
+  return z;
 }
 
 torch::Tensor LatentModel::inferring_view(const VecObs& obs, int64_t preferred) const {

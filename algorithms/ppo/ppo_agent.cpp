@@ -437,7 +437,6 @@ torch::Tensor PpoPolicy::act(const VecObs& obs, bool deterministic) {
 
 void PpoPolicy::to_script(PolicyScript& s) {
   const ObservationAdapter& adapter = agent_.adapter_;
-  if (agent_.config_.recurrent) throw std::invalid_argument("a recurrent PPO policy cannot be exported to TorchScript yet");
   std::string x;
   if (adapter.kind == ObservationAdapter::Kind::Custom) {
     if (!s.representation)
@@ -451,6 +450,17 @@ void PpoPolicy::to_script(PolicyScript& s) {
   }
   if (agent_.config_.normalize_observations) x = s.normalized("obs", *agent_.normalizer_, x);
   ActorCriticImpl& model = *agent_.model_;
+  if (agent_.config_.recurrent) {
+    // The actor's LSTM cell in front of its trunk, its (h, c) carried between calls.
+    torch::nn::LSTMCellImpl& cell = *model.actor_lstm;
+    const int64_t width = model.options.lstm_hidden();
+    const int h = s.add_state(width), c = s.add_state(width);
+    const auto [h2, c2] = s.lstm_cell("actor_lstm", cell.weight_ih, cell.weight_hh, cell.bias_ih, cell.bias_hh, x,
+                                      s.state_in(h), s.state_in(c));
+    s.set_state_out(h, h2);
+    s.set_state_out(c, c2);
+    x = h2;
+  }
   const std::string features = s.mlp("actor", *model.actor_trunk, x);
   if (model.options.discrete()) {
     s.returns("torch.argmax(" + s.linear("logits", *model.categorical->logits, features) + ", -1)");

@@ -14,13 +14,15 @@ TWO_VIEWS = [{"name": "original", "type": "identity"}, {"name": "noisy", "type":
 CARTPOLE_PPO = os.path.join(os.path.dirname(__file__), "..", "..", "experiments", "configs", "cartpole_ppo.json")
 
 
-def train_cartpole(root, methods=("ppo", "mv-mf"), interactions=4096, episodes=4):
-    """A short mvrl_policy_learning run of cartpole_ppo.json's methods, seed 0, into `root`."""
+def train_cartpole(root, methods=("ppo", "mv-mf"), interactions=4096, episodes=4, sets=()):
+    """A short mvrl_policy_learning run of cartpole_ppo.json's methods, seed 0, into `root`
+    (`sets`: more KEY=VALUE overrides)."""
     methods_json = "[" + ",".join(f'"{m}"' for m in methods) + "]"
+    extra = [a for kv in sets for a in ("--set", kv)]
     subprocess.run([os.path.join(BIN_DIR, "mvrl_policy_learning"), CARTPOLE_PPO, "--set", f"methods={methods_json}",
                     "--set", "seeds=[0]", "--set", f"total_interactions={interactions}",
                     "--set", f"eval.every={interactions // 2}", "--set", f"eval.episodes={episodes}",
-                    "--out", root], check=True, capture_output=True)
+                    *extra, "--out", root], check=True, capture_output=True)
 
 
 class TrainedCartpoleTest(unittest.TestCase):

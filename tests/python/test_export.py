@@ -7,7 +7,7 @@ import numpy as np
 import torch
 
 import mvrl
-from mvrl_test import BIN_DIR, TrainedCartpoleTest, main
+from mvrl_test import BIN_DIR, TrainedCartpoleTest, main, train_cartpole
 
 
 
@@ -36,6 +36,34 @@ class ExportInPython(TrainedCartpoleTest):
                     got = script(views, torch.from_numpy(info["present"]))
                     np.testing.assert_array_equal(got.numpy(), want, err_msg=f"{method} {view} step {t}")
                     obs, _, _, _, info = vec.step(want)
+
+    def test_stateful_policy_carries_its_state(self):
+        # Recurrent PPO: forward takes and returns the LSTM state; zeros at each episode's start.
+        root = os.path.join(self.tmp.name, "recurrent")
+        train_cartpole(root, methods=("ppo",), interactions=2048, sets=("ppo.recurrent=true",))
+        out = os.path.join(self.tmp.name, "recurrent.pt")
+        run = subprocess.run([os.path.join(BIN_DIR, "mvrl_export"), root, "--method", "ppo", "--view", "noisy",
+                              "--out", out], capture_output=True, text=True)
+        self.assertEqual(run.returncode, 0, run.stderr)
+        script = torch.jit.load(out)
+        self.assertTrue(script.stateful)
+        policy = mvrl.load_policy(root, "ppo", view="noisy")
+        env = policy.make_env()
+        steps = 0
+        for episode in range(3):
+            obs, info = env.reset(seed=20 + episode)
+            policy.reset()
+            state = script.initial_state(1)
+            for t in range(100):
+                want = policy.act(obs, info)
+                views = [torch.from_numpy(np.ascontiguousarray(obs[v]))[None] for v in policy.view_names]
+                got, state = script(views, torch.from_numpy(np.asarray(info["present"], np.uint8))[None], state)
+                self.assertEqual(int(got[0]), want, f"episode {episode} step {t}")
+                obs, _, terminated, truncated, info = env.step(want)
+                steps += 1
+                if terminated or truncated:
+                    break
+        self.assertGreater(steps, 3 * 8)
 
     def test_bad_export_requests(self):
         out = os.path.join(self.tmp.name, "x.pt")
