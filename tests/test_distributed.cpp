@@ -368,6 +368,20 @@ TEST_CASE("distributed: a 2-rank run of mvrl_policy_learning resumes exactly, an
   CHECK(log0.find("rank 0 of 2") != std::string::npos);
 }
 
+namespace {
+
+// The transitions of `view` in the model data a rank's checkpoint holds (EpisodeBuffer::save's "data.").
+int64_t checkpointed_view_transitions(const std::string& file, int64_t view, int64_t num_views) {
+  CheckpointReader r(file);
+  const torch::Tensor lengths = r.tensor("data.lengths"), has = r.tensor("data.has");
+  int64_t n = 0;
+  for (int64_t e = 0; e < lengths.size(0); ++e)
+    if (has[e * num_views + view].item<int64_t>() != 0) n += lengths[e].item<int64_t>();
+  return n;
+}
+
+}  // namespace
+
 TEST_CASE("distributed: a 2-rank MV-PT run counts both ranks' steps and resumes exactly", "[distributed][experiment][mv_pt]") {
   const std::string dir = mvrl_test::temp_dir("mvpt_dp");
   json c = {{"name", "tiny_mvpt_dp"},
@@ -408,6 +422,15 @@ TEST_CASE("distributed: a 2-rank MV-PT run counts both ranks' steps and resumes 
   CHECK(ppo == summary["timing"]["policy_updates"].get<int64_t>() * 4 * 32);
   CHECK(ppo >= 4096 - static_cast<int64_t>(random));
   CHECK(std::filesystem::exists(dir + "/straight" + run + "/rank_1/checkpoints"));
+  // The count is both ranks' sum: the noisy view's data (random rollouts only)
+  // lies partly in each rank's shard, and the two shards add up to it.
+  const std::string last = "/checkpoints/ckpt_" + std::to_string(summary["interactions"].get<int64_t>()) + ".pt";
+  const int64_t on0 = checkpointed_view_transitions(dir + "/straight" + run + last, 1, 2),
+                on1 = checkpointed_view_transitions(dir + "/straight" + run + "/rank_1" + last, 1, 2);
+  CHECK(on0 > 0);
+  CHECK(on1 > 0);
+  CHECK(on0 + on1 == static_cast<int64_t>(random));
+  CHECK(summary["timing"]["model_data_transitions"][1].get<int64_t>() == on0 + on1);
   // Stopped by a signal to rank 0 once rank 1 has checkpointed, then resumed: the same scalars.
   stop_and_resume(cfg, dir + "/resumed", dir + "/resumed" + run + "/rank_1/checkpoints/ckpt_*.pt");
   CHECK(mvrl_test::rows_without_wall_time(dir + "/resumed" + run + "/scalars.csv") ==
@@ -464,6 +487,12 @@ TEST_CASE("distributed: a 2-rank MV-PT run with DDPG+HER counts both ranks' step
   const json views = summary["timing"]["model_data_transitions"];
   INFO(views.dump());
   CHECK(views[1].get<double>() == random);
+  // ... and each rank holds a part of it (rank 0 rollouts 0 and 2, rank 1 rollout 1), so a rank's own count would not do.
+  const int64_t on0 = checkpointed_view_transitions(dir + "/two" + run + last, 1, 2),
+                on1 = checkpointed_view_transitions(dir + "/two" + run + "/rank_1" + last, 1, 2);
+  CHECK(on0 > 0);
+  CHECK(on1 > 0);
+  CHECK(on0 + on1 == static_cast<int64_t>(random));
 }
 
 TEST_CASE("distributed: a 2-rank Pong pair run is written up by rank 0 alone, and a stopped run resumes exactly",
