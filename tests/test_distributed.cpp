@@ -527,7 +527,8 @@ TEST_CASE("distributed: a 2-rank Pong pair run is written up by rank 0 alone, an
   CHECK(mvrl_test::rows_without_wall_time(dir + "/resumed" + pair + "/scalars.csv") == straight);
 }
 
-TEST_CASE("distributed: an executable without data-parallel training refuses WORLD_SIZE > 1 by name", "[distributed]") {
+TEST_CASE("distributed: mvrl_model_based refuses WORLD_SIZE > 1 for the methods without data-parallel training, by name",
+          "[distributed]") {
   const std::string dir = mvrl_test::temp_dir("no_dp");
   const int rc = shell("WORLD_SIZE=2 RANK=0 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(next_port()) + " " +
                        std::string(MVRL_BIN_DIR) + "/mvrl_model_based " + std::string(MVRL_SOURCE_DIR) +
@@ -535,8 +536,91 @@ TEST_CASE("distributed: an executable without data-parallel training refuses WOR
   const std::string log = mvrl_test::read_text(dir + "/log");
   INFO(log);
   CHECK(rc == 2);
-  CHECK(log.find("mvrl_model_based: WORLD_SIZE=2: the model-based methods have no data-parallel training") !=
+  CHECK(log.find("mvrl_model_based: WORLD_SIZE=2: \"pilco\" has no data-parallel training; only \"mv-mb\" has") !=
         std::string::npos);
+}
+
+TEST_CASE("distributed: a 2-rank MV-MB run counts both ranks' episodes, and rank 0 alone tests and writes it up",
+          "[distributed][experiment]") {
+  const std::string dir = mvrl_test::temp_dir("mvmb_dp");
+  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/table1_quick.json");
+  c["methods"] = {"mv-mb"};
+  c["max_interactions"] = 120;
+  c["eval"] = {{"every", 40}, {"episodes", 1}, {"views", {0}}};
+  json& m = c["mv-mb"];
+  m["random_rollouts"] = 3;  // rank 0 gathers rollouts 0 and 2, rank 1 rollout 1
+  m["model"]["hidden"] = {16};
+  m["model"]["memory_hidden"] = 16;
+  m["model"]["learner"]["batch"] = 4;
+  m["model"]["learner"]["length"] = 4;
+  m["model"]["learner"]["prediction_minibatches"] = 2;
+  m["model"]["learner"]["reconstruction_minibatches"] = 2;
+  m["pretrain_iterations"] = 2;
+  m["model_iterations"] = 1;
+  m["planner"] = {{"type", "random_shooting"}, {"horizon", 5}, {"population", 20}};
+  std::ofstream(dir + "/config.json") << c.dump(2);
+  auto [a0, a1] = run_two_ranks(dir + "/config.json --out " + dir + "/two", dir + "/two", "", "", "mvrl_model_based");
+  INFO(mvrl_test::read_text(dir + "/two_0.log") << mvrl_test::read_text(dir + "/two_1.log"));
+  REQUIRE(a0 == 0);
+  REQUIRE(a1 == 0);
+  const std::string run = "/mv-mb/seed_0";
+  const json summary = load_json_file(dir + "/two" + run + "/summary.json");
+  CHECK(std::filesystem::exists(dir + "/two/summary.json"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/two.rank_1" + run + "/summary.json"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/two.rank_1/summary.json"));
+  // Each rank logs its own training episodes; the run's count is the random
+  // rollouts plus both ranks' episodes, and its rollouts both ranks' too.
+  auto episode_steps = [](const std::string& scalars, int64_t& episodes) {
+    double steps = 0;
+    episodes = 0;
+    for (const auto& r : mvrl::read_scalars(scalars))
+      if (r.tag == "train/episode_length") {
+        steps += r.value;
+        ++episodes;
+      }
+    return static_cast<int64_t>(steps);
+  };
+  int64_t e0 = 0, e1 = 0;
+  const int64_t s0 = episode_steps(dir + "/two" + run + "/scalars.csv", e0);
+  const int64_t s1 = episode_steps(dir + "/two.rank_1" + run + "/scalars.csv", e1);
+  CHECK(e0 > 0);
+  CHECK(e1 == e0);  // one episode per rank per round
+  const int64_t random = summary["interactions"].get<int64_t>() - s0 - s1;
+  CHECK(random >= 3 * 8);   // three random Cartpole episodes, each at least 8 steps
+  CHECK(random <= 3 * 40);  // capped at episode_steps
+  CHECK(summary["rollouts"].get<int64_t>() == 3 + e0 + e1);
+  // Round by round: after round k both ranks' counts stand at the random
+  // rollouts plus both ranks' first k episodes (a rank's own count would
+  // fall behind), and both ranks log the same steps.
+  auto column = [](const std::string& scalars, const std::string& tag) {
+    std::vector<int64_t> steps;
+    std::vector<double> values;
+    for (const auto& r : mvrl::read_scalars(scalars))
+      if (r.tag == tag) {
+        steps.push_back(r.step);
+        values.push_back(r.value);
+      }
+    return std::make_pair(steps, values);
+  };
+  const auto [rounds0, unused0] = column(dir + "/two" + run + "/scalars.csv", "train/predicted_return");
+  const auto [rounds1, unused1] = column(dir + "/two.rank_1" + run + "/scalars.csv", "train/predicted_return");
+  const auto [ends0, lengths0] = column(dir + "/two" + run + "/scalars.csv", "train/episode_length");
+  const auto [ends1, lengths1] = column(dir + "/two.rank_1" + run + "/scalars.csv", "train/episode_length");
+  REQUIRE(rounds0.size() == static_cast<size_t>(e0));
+  CHECK(rounds1 == rounds0);
+  int64_t at = random;
+  for (size_t k = 0; k < rounds0.size(); ++k) {
+    at += static_cast<int64_t>(lengths0[k] + lengths1[k]);
+    CHECK(rounds0[k] == at);
+  }
+  // Rank 0 alone tests: its scalars hold the evaluations, rank 1's none.
+  auto count = [](const std::string& scalars, const std::string& tag) {
+    int n = 0;
+    for (const auto& r : mvrl::read_scalars(scalars)) n += r.tag == tag;
+    return n;
+  };
+  CHECK(count(dir + "/two" + run + "/scalars.csv", "eval/return/mean") > 0);
+  CHECK(count(dir + "/two.rank_1" + run + "/scalars.csv", "eval/return/mean") == 0);
 }
 
 TEST_CASE("distributed: the torch-optimiser gradient step on 2 ranks with half the batch equals one rank's on all of it",

@@ -12,6 +12,7 @@
 
 #include "algorithms/evaluation.h"
 #include "algorithms/trainer.h"
+#include "core/distributed.h"
 #include "core/errors.h"
 #include "core/run_dir.h"
 #include "core/run_loop.h"
@@ -83,8 +84,11 @@ Experiment read_experiment(const json& config) {
 // followed by test episodes, until the first successful evaluation.
 class ModelBasedJob : public RunJob {
  public:
-  ModelBasedJob(const Experiment& x, std::unique_ptr<Trainer> trainer, int64_t seed)
-      : x_(x), trainer_(std::move(trainer)), seed_(static_cast<uint64_t>(seed)) {}
+  // `group`: data-parallel ranks (null: one process); rank 0 tests and the
+  // others take its result, so every rank agrees on "solved".
+  ModelBasedJob(const Experiment& x, std::unique_ptr<Trainer> trainer, int64_t seed,
+                std::shared_ptr<DataParallelGroup> group)
+      : x_(x), trainer_(std::move(trainer)), seed_(static_cast<uint64_t>(seed)), group_(std::move(group)) {}
 
   Trainer& trainer() { return *trainer_; }
   int64_t solved_at() const { return solved_at_; }
@@ -102,6 +106,9 @@ class ModelBasedJob : public RunJob {
   std::string finish_note() const override {
     return solved_at_ >= 0 ? "solved at " + std::to_string(solved_at_) : "not solved";
   }
+  // The mean test return over the views tested, its rows added to `rows`;
+  // NaN when a stop interrupted the test episodes.
+  double test(std::vector<std::pair<std::string, double>>& rows);
   // These runs are short, and the GP and MLP baselines keep no checkpoints.
   void save(CheckpointWriter&) override { throw std::logic_error("model-based runs keep no checkpoints"); }
   void load(CheckpointReader&) override { throw std::logic_error("model-based runs keep no checkpoints"); }
@@ -110,6 +117,7 @@ class ModelBasedJob : public RunJob {
   const Experiment& x_;
   std::unique_ptr<Trainer> trainer_;
   uint64_t seed_;
+  std::shared_ptr<DataParallelGroup> group_;
   int64_t last_eval_step_ = 0, solved_at_ = -1, solved_rollouts_ = -1;
   double last_ = 0;
 };
@@ -117,6 +125,27 @@ class ModelBasedJob : public RunJob {
 bool ModelBasedJob::evaluate(ScalarWriter& log, const RunClock&) {
   const int64_t step = trainer_->interactions();
   std::vector<std::pair<std::string, double>> rows;
+  const bool tests = !group_ || group_->rank() == 0;
+  double mean = tests ? test(rows) : std::nan("");
+  // Data-parallel: rank 0's result (NaN: interrupted) on every rank.
+  if (group_) mean = group_->from_main(mean, "the evaluation's mean return");
+  if (std::isnan(mean)) return false;
+  last_ = mean;
+  last_eval_step_ = step;
+  if (tests) {
+    rows.push_back({"eval/return/mean", last_});
+    if (trainer_->training_rollouts() >= 0)
+      rows.push_back({"train/rollouts", static_cast<double>(trainer_->training_rollouts())});
+    for (const auto& [tag, value] : rows) log.write(step, tag, value);
+  }
+  if (last_ >= x_.threshold) {
+    solved_at_ = step;
+    solved_rollouts_ = trainer_->training_rollouts();
+  }
+  return true;
+}
+
+double ModelBasedJob::test(std::vector<std::pair<std::string, double>>& rows) {
   double sum = 0;
   // A method that reads every view at once (eval_schedule "all": PILCO-aug,
   // and the single-view baselines, which read their view from a full
@@ -130,7 +159,7 @@ bool ModelBasedJob::evaluate(ScalarWriter& log, const RunClock&) {
       // The same test episodes at every evaluation.
       const EvalResult r = mvrl::evaluate(trainer_->policy_for_view(view), x_.env, schedule, x_.eval_episodes,
                                           derive_seed(seed_, RngStream::kEvalEnvs, static_cast<uint64_t>(v)), 1);
-      if (r.interrupted) return false;
+      if (r.interrupted) return std::nan("");
       if (sees_all) all_views_return = r.mean_return();
       rows.push_back({"eval/return/" + x_.env.view_names[static_cast<size_t>(v)], r.mean_return()});
       sum += r.mean_return();
@@ -138,17 +167,7 @@ bool ModelBasedJob::evaluate(ScalarWriter& log, const RunClock&) {
       sum += *all_views_return;
     }
   }
-  last_ = sum / static_cast<double>(x_.eval_views.size());
-  rows.push_back({"eval/return/mean", last_});
-  if (trainer_->training_rollouts() >= 0)
-    rows.push_back({"train/rollouts", static_cast<double>(trainer_->training_rollouts())});
-  for (const auto& [tag, value] : rows) log.write(step, tag, value);
-  last_eval_step_ = step;
-  if (last_ >= x_.threshold) {
-    solved_at_ = step;
-    solved_rollouts_ = trainer_->training_rollouts();
-  }
-  return true;
+  return sum / static_cast<double>(x_.eval_views.size());
 }
 
 // One method and seed: interactions at the first successful evaluation, or null.
@@ -165,12 +184,19 @@ json run_one(const Experiment& x, const std::string& method, int64_t seed, const
   options.label = x.name + " " + method + " seed " + std::to_string(seed);
   options.total = x.max_interactions;
   options.checkpoints = false;
+  // Data-parallel: rank r > 0 runs in its own directory (its scalars) and draws its own planner samples.
+  options.group = data_parallel_group();
+  const int rank = options.group ? options.group->rank() : 0;
+  if (rank > 0) options.label += " rank " + std::to_string(rank);
   ModelBasedJob* job = nullptr;
   RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
-    torch::manual_seed(static_cast<uint64_t>(seed));
+    torch::manual_seed(rank == 0 ? static_cast<uint64_t>(seed)
+                                 : derive_seed(static_cast<uint64_t>(seed), RngStream::kDataParallelRank,
+                                               static_cast<uint64_t>(rank)));
     ConfigReader section(x.sections.at(method), method);
     auto built = std::make_unique<ModelBasedJob>(
-        x, make_trainer(method, section, TrainerContext{x.env, static_cast<uint64_t>(seed), x.max_interactions}), seed);
+        x, make_trainer(method, section, TrainerContext{x.env, static_cast<uint64_t>(seed), x.max_interactions}), seed,
+        options.group);
     job = built.get();
     return built;
   });
@@ -190,7 +216,10 @@ json run_one(const Experiment& x, const std::string& method, int64_t seed, const
                   {"wall_time_s", loop.clock().seconds()},
                   {"eval_time_s", result.eval_seconds},
                   {"timing", trainer.timing()}};
-  if (result.status == RunLoopResult::Status::kDone) write_json_atomic(loop.run_dir().summary_file(), summary);
+  // A stop ends the run on every rank at once (RunLoop agrees); the caller goes no further.
+  if (result.status == RunLoopResult::Status::kStopped) summary["stopped"] = true;
+  // Rank 0 writes the run's summary (the other ranks' directories hold their scalars only).
+  if (result.status == RunLoopResult::Status::kDone && rank == 0) write_json_atomic(loop.run_dir().summary_file(), summary);
   return summary;
 }
 
@@ -229,15 +258,27 @@ void write_markdown_section(const std::string& file, const std::string& id, cons
 
 int run_model_based(const ExperimentArgs& args) {
   if (!args.resume.empty()) throw std::invalid_argument("mvrl_model_based: --resume is not supported (runs are short)");
-  // Two processes started as ranks would each run the whole experiment into one directory.
-  if (const char* w = std::getenv("WORLD_SIZE"); w != nullptr && std::string(w) != "" && std::string(w) != "1")
-    throw std::invalid_argument("mvrl_model_based: WORLD_SIZE=" + std::string(w).substr(0, 20) +
-                                ": the model-based methods have no data-parallel training; unset WORLD_SIZE "
-                                "(mvrl_policy_learning's methods have)");
   const json config = load_experiment_config(args);
   Experiment x = read_experiment(config);
+  // Data-parallel (WORLD_SIZE > 1): MV-MB only, whose model fits average the
+  // ranks' gradients; rank r > 0 writes its scalars beside rank 0's run
+  // directory, in RUN_DIR.rank_<r>, and rank 0 alone writes the results.
+  const DistributedOptions dist = distributed_options_from_env();
+  if (dist.world_size > 1)
+    for (const auto& m : x.methods)
+      if (m != "mv-mb")
+        throw std::invalid_argument("mvrl_model_based: WORLD_SIZE=" + std::to_string(dist.world_size) + ": \"" + m +
+                                    "\" has no data-parallel training; only \"mv-mb\" has (--set 'methods=[\"mv-mb\"]')");
   init_runtime(x.threads, "cpu");
-  const std::string root = args.out.empty() ? "runs/" + x.name : args.out;
+  std::string root = args.out.empty() ? "runs/" + x.name : args.out;
+  // Joined before the methods are built, so their data-parallel checks
+  // (random_rollouts, learner.batch against WORLD_SIZE) fail before any run.
+  if (dist.world_size > 1 && !args.check) {
+    std::fprintf(stderr, "data-parallel: rank %d of %d, joining %s:%d\n", dist.rank, dist.world_size,
+                 dist.master_addr.c_str(), dist.master_port);
+    set_data_parallel_group(DataParallelGroup::connect(dist));
+    if (dist.rank > 0) root += ".rank_" + std::to_string(dist.rank);
+  }
   for (const auto& m : x.methods) {  // a bad method section fails before any run starts
     ConfigReader section(x.sections.at(m), m);
     make_trainer(m, section, TrainerContext{x.env, 0, x.max_interactions});
@@ -252,6 +293,13 @@ int run_model_based(const ExperimentArgs& args) {
   install_stop_handler();
   RunDir top(root);
   write_json_atomic(top.config_file(), x.resolved);
+  if (dist.world_size > 1 && dist.rank > 0) {  // the same runs in lockstep with rank 0, which writes them up
+    for (const auto& m : x.methods)
+      for (int64_t s : x.seeds) {
+        if (run_one(x, m, s, root + "/" + m + "/seed_" + std::to_string(s)).value("stopped", false)) return 130;
+      }
+    return 0;
+  }
 
   json summary = {{"name", x.name}, {"methods", json::object()}};
   std::ostringstream table;
@@ -271,7 +319,8 @@ int run_model_based(const ExperimentArgs& args) {
     double wall = 0;
     for (int64_t s : x.seeds) {
       const json r = run_one(x, m, s, root + "/" + m + "/seed_" + std::to_string(s));
-      if (stop_requested()) return 130;
+      // Data-parallel: only the run's agreed stop (a signal after a run's end stops the next one, on every rank).
+      if (r.value("stopped", false) || (dist.world_size <= 1 && stop_requested())) return 130;
       wall += r["wall_time_s"].get<double>();
       const bool ok = !r["solved_at_interactions"].is_null();
       if (ok) solved.push_back(r["solved_at_interactions"].get<double>());

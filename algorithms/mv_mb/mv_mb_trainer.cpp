@@ -5,7 +5,8 @@
 // view, plans an action sequence through the memory with the configured
 // planner scored by the env's TaskModel on the decoded task-view
 // observation, executes the first action and advances the memory; the
-// episode joins the data (D_RL).
+// episode joins the data (D_RL). Data-parallel over ranks as MV-PT is
+// (mvrl_model_based with WORLD_SIZE > 1; docs/scaling.md).
 #include <chrono>
 #include <cstdlib>
 #include <iostream>
@@ -13,6 +14,7 @@
 #include "algorithms/mv_mb/latent_dynamics.h"
 #include "algorithms/mv_pt/random_rollouts.h"
 #include "algorithms/trainer.h"
+#include "core/distributed.h"
 
 namespace mvrl {
 
@@ -117,6 +119,10 @@ class MvMbTrainer : public Trainer {
     recorder_ = std::make_unique<EpisodeRecorder>(1, vec_->num_views());
     policy_ = std::make_unique<MpcPolicy>(model_, c_, vec_->action_space(), task_);
     eval_policy_ = std::make_unique<MpcPolicy>(model_, c_, vec_->action_space(), task_);
+    if (const auto group = data_parallel_group(); group && group->world_size() > 1) {
+      group_ = group;
+      model_.set_data_parallel(group);  // rank 0's parameters on every rank, averaged gradients from now on
+    }
   }
 
   int64_t interactions() const override { return interactions_; }
@@ -124,20 +130,27 @@ class MvMbTrainer : public Trainer {
 
   void train_until(int64_t target, ScalarWriter& log) override {
     using clock = std::chrono::steady_clock;
+    // Data-parallel (WORLD_SIZE > 1): every rank gathers its share of the
+    // random rollouts and runs a training episode of its own per round (rank
+    // 0's seeds are a one-process run's), and the model fits on every rank's
+    // data with averaged gradients; interactions and rollouts count every
+    // rank's, so all ranks take the same rounds.
+    const uint64_t rank = group_ ? static_cast<uint64_t>(group_->rank()) : 0;
     if (!started_) {
       // Random rollouts under the same step cap as the training ones (the paper: at most 40 steps each).
       interactions_ += gather_random_rollouts(train_env_, c_.random_rollouts, c_.random_rollouts, c_.task_view,
-                                              derive_seed(ctx_.seed, RngStream::kRandomRollouts), buffer_);
+                                              derive_seed(ctx_.seed, RngStream::kRandomRollouts, rank << 32), buffer_,
+                                              group_.get());
       model_.set_scaling(buffer_);
       const auto t0 = clock::now();
       log_model(log, model_.fit(buffer_, c_.pretrain_iterations));
       model_seconds_ += std::chrono::duration<double>(clock::now() - t0).count();
-      obs_ = vec_->reset(derive_seed(ctx_.seed, RngStream::kMpcEnv));
+      obs_ = vec_->reset(derive_seed(ctx_.seed, RngStream::kMpcEnv, rank << 32));
       starts_ = torch::ones({1}, torch::kBool);
       started_ = true;
     }
     while (interactions_ < target) {
-      // One training episode by MPC, then refit on all data.
+      // One training episode by MPC (on each rank), then refit on all data.
       const auto t0 = clock::now();
       bool ended = false;
       double predicted = 0;
@@ -147,23 +160,23 @@ class MvMbTrainer : public Trainer {
         const torch::Tensor a = policy_->act(obs_, true);
         predicted += policy_->last_predicted_return();
         VecStep s = vec_->step(a);
-        ++interactions_;
         ++steps;
         for (Episode& e : recorder_->observe(obs_, a, s)) buffer_.add(std::move(e));
         for (const auto& e : s.episodes) {
-          log.write(interactions_, "train/episode_return", e.ret);
-          log.write(interactions_, "train/episode_length", static_cast<double>(e.length));
+          log.write(interactions_ + steps, "train/episode_return", e.ret);
+          log.write(interactions_ + steps, "train/episode_length", static_cast<double>(e.length));
         }
         ended = s.terminated[0].item<bool>() || s.truncated[0].item<bool>();
         starts_ = s.terminated | s.truncated;
         obs_ = std::move(s.obs);
       }
+      interactions_ += group_ ? static_cast<int64_t>(group_->sum(static_cast<double>(steps), "the episodes' steps")) : steps;
+      iterations_ += group_ ? group_->world_size() : 1;
       log.write(interactions_, "train/predicted_return", predicted / static_cast<double>(steps));
       const auto t1 = clock::now();
       log_model(log, model_.fit(buffer_, c_.model_iterations));
       plan_seconds_ += std::chrono::duration<double>(t1 - t0).count();
       model_seconds_ += std::chrono::duration<double>(clock::now() - t1).count();
-      ++iterations_;
     }
   }
 
@@ -238,6 +251,7 @@ class MvMbTrainer : public Trainer {
   bool started_ = false;
   int64_t interactions_ = 0, iterations_ = 0;
   double plan_seconds_ = 0, model_seconds_ = 0;
+  std::shared_ptr<DataParallelGroup> group_;  // data-parallel ranks (null: one process)
 };
 
 }  // namespace
@@ -246,6 +260,10 @@ std::unique_ptr<Trainer> make_mvmb_trainer(ConfigReader& section, const TrainerC
   MvMbConfig c;
   const int64_t views = static_cast<int64_t>(ctx.env.view_names.size());
   c.random_rollouts = section.integer("random_rollouts", c.random_rollouts, Range::closed(1, 1 << 20));
+  if (const auto group = data_parallel_group(); group && c.random_rollouts < group->world_size())
+    section.fail("random_rollouts", "must be at least WORLD_SIZE=" + std::to_string(group->world_size()) +
+                                        " (every data-parallel rank gathers its share), got " +
+                                        std::to_string(c.random_rollouts));
   c.episode_steps = section.integer("episode_steps", c.episode_steps, Range::at_least(0));
   c.task_view = section.integer("task_view", c.task_view, Range::closed(0, static_cast<double>(views - 1)));
   c.pretrain_iterations = section.integer("pretrain_iterations", c.pretrain_iterations, Range::at_least(0));
