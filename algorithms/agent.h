@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -69,7 +70,11 @@ class Agent {
   virtual AgentTiming timing() const = 0;
   // What else the agent reports for summary.json (DDPG+HER: its replay's row width).
   virtual json details() const { return json::object(); }
-  virtual void set_step_observer(StepObserver f) = 0;
+  // Methods that keep the agent's data (MV-PT) need it; an agent kind that
+  // cannot report its steps says so when one is set.
+  virtual void set_step_observer(StepObserver) {
+    throw std::logic_error("this agent kind does not report its env steps (Agent::set_step_observer)");
+  }
   virtual void save(CheckpointWriter& ckpt, const std::string& prefix) = 0;
   virtual void load(CheckpointReader& ckpt, const std::string& prefix) = 0;
 };

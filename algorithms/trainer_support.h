@@ -11,7 +11,7 @@
 
 namespace mvrl {
 
-// `env` must outlive the VecEnv: its factory re-reads the config on resets.
+// `env` must outlive the VecEnv: its factory holds a reference to the config.
 inline std::unique_ptr<VecEnv> make_training_vec_env(const EnvConfig& env, const ViewSchedule& schedule,
                                                      int64_t num_envs) {
   return std::make_unique<VecEnv>([&env, schedule] { return make_multi_view_env(env, schedule); },

@@ -17,6 +17,7 @@ they differ).
 """
 import argparse
 import json
+import sys
 
 import numpy as np
 import torch
@@ -43,6 +44,10 @@ def main():
     p.add_argument("--seed", type=int, default=12345)
     a = p.parse_args()
     module = torch.jit.load(a.policy)
+    if getattr(module, "stateful", False):
+        # The per-view latents below are the unfiltered encoders'; a filtering posterior's need its memory.
+        sys.exit(f"{a.policy}: a stateful policy (recurrent PPO or MV-PT's filtering posterior); "
+                 "this script reads feed-forward MV-PT exports only")
     names = list(module.view_names)
     cfg = json.load(open(a.config))
     env = mvrl.make(config=mvrl.env_section(config=cfg, schedule="all"))

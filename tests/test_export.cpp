@@ -121,6 +121,22 @@ TEST_CASE("export: policies with memory carry it as the script's state, bit for 
       train("cartpole_mvpt.json", R"(["mv-pt"])", 2048, mvpt_dir,
             {{"mv-pt", {{"model", {{"filtering_posterior", true}, {"learner", {{"objective", "elbo"}}}}}}}});
   for (int view : {0, 1}) check_round_trip(mvpt, "mv-pt", view, mvpt_dir + "/mvpt.pt", std::nullopt, true);
+  // Continuous actions (Pendulum): float actions equal to the last bit only if
+  // every state step does; MV-PT's memory then reads the action itself.
+  const std::string pendulum_dir = mvrl_test::temp_dir("export_recurrent_pendulum");
+  const std::string pendulum = train("pendulum_ppo.json", R"(["ppo"])", 2048, pendulum_dir, {{"ppo", {{"recurrent", true}}}});
+  check_round_trip(pendulum, "ppo", 0, pendulum_dir + "/ppo.pt", std::nullopt, true);
+  const std::string pmvpt_dir = mvrl_test::temp_dir("export_filtering_pendulum");
+  const json to_pendulum = {
+      {"env", {{"name", "pendulum"}, {"options", nullptr}}},
+      {"mv-pt",
+       {{"random_rollouts", 4},
+        {"target_rollouts", 4},
+        {"pretrain_iterations", 5},
+        {"ppo", {{"horizon", 256}}},
+        {"model", {{"filtering_posterior", true}, {"learner", {{"objective", "elbo"}}}}}}}};
+  const std::string pmvpt = train("cartpole_mvpt.json", R"(["mv-pt"])", 2048, pmvpt_dir, to_pendulum);
+  for (int view : {0, 1}) check_round_trip(pmvpt, "mv-pt", view, pmvpt_dir + "/mvpt.pt", std::nullopt, true);
 }
 
 TEST_CASE("export: a policy that cannot be written says so", "[export]") {

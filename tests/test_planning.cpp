@@ -201,9 +201,18 @@ TEST_CASE("planning: the shaped Cartpole reward ranks states inside the threshol
   const TaskModel added = make_task_model("corridor_planning_test");
   REQUIRE(added.reward(up, torch::zeros({1, 1})).item<double>() ==
           Approx(make_task_model("pendulum").reward(up, torch::zeros({1, 1})).item<double>()));
-  MVRL_REQUIRE_THROWS_CONTAINING(make_task_model("corridor_unplanned_test"),
-                                 "no task model for env \"corridor_unplanned_test\" (planning needs one; available: "
-                                 "cartpole, corridor_planning_test, pendulum)");
+  try {
+    make_task_model("corridor_unplanned_test");
+    FAIL("an env without a task model was planned in");
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what(), head = "no task model for env \"corridor_unplanned_test\" (planning needs one; available: ";
+    REQUIRE(m.find(head) == 0);
+    const std::string available = m.substr(head.size());  // the envs with a task model, whatever else is registered
+    for (const char* planned : {"cartpole", "corridor_planning_test", "pendulum"})
+      CHECK(available.find(planned) != std::string::npos);
+    for (const char* unplanned : {"corridor_unplanned_test", "parking", "hopper"})
+      CHECK(available.find(unplanned) == std::string::npos);
+  }
 }
 
 TEST_CASE("planning: MPC with each planner balances the true Cartpole", "[planning]") {

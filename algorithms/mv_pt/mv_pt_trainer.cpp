@@ -302,7 +302,9 @@ class MvPtTrainer : public Trainer {
       for (int64_t v = 0; v < t.numel() && v < static_cast<int64_t>(view_totals_.size()); ++v)
         view_totals_[static_cast<size_t>(v)] = t[v].item<int64_t>();
     }
-    // Checkpoints from before the recorder was saved: its episodes start afresh.
+    // Checkpoints from before the recorder was saved (and mv-pt-ddpg-her's,
+    // whose agent recorded its own episodes): the episodes running then join
+    // the data from the resumed step on, a contiguous part of each.
     recorder_->load(ckpt, "recorder.");
   }
 

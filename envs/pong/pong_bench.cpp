@@ -1,5 +1,6 @@
 #include "envs/pong/pong_bench.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
