@@ -27,6 +27,23 @@ option(MVRL_BUILD_TESTS "Build the Catch2 unit tests" ${MVRL_TOP_LEVEL})
 option(MVRL_USE_CCACHE "Compile through ccache when it is installed" ${MVRL_TOP_LEVEL})
 option(MVRL_PYTHON "Build the Python module mvrl (needs pybind11-dev and Python's headers)" ${MVRL_TOP_LEVEL})
 option(MVRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
+option(MVRL_TCMALLOC "Link mvrl's executables and tests with tcmalloc_minimal when it is installed" ${MVRL_TOP_LEVEL})
+
+# LibTorch allocates and frees many small tensors per op; tcmalloc serves
+# them faster than glibc's malloc (MV-PT's model updates 13-20% faster, the
+# same results: docs/benchmarks.md). Only executables link it, never the
+# libraries, so a project that links mvrl keeps its own allocator; the
+# sanitizers bring their own.
+set(MVRL_MALLOC_LIB "")
+if(MVRL_TCMALLOC AND NOT MVRL_SANITIZE)
+  find_library(MVRL_TCMALLOC_LIB NAMES tcmalloc_minimal libtcmalloc_minimal.so.4)
+  if(MVRL_TCMALLOC_LIB)
+    set(MVRL_MALLOC_LIB ${MVRL_TCMALLOC_LIB})
+    message(STATUS "mvrl: executables link ${MVRL_TCMALLOC_LIB}")
+  else()
+    message(STATUS "mvrl: tcmalloc_minimal not found (Debian: libtcmalloc-minimal4); executables use glibc's malloc")
+  endif()
+endif()
 
 # Everything mvrl compiles is instrumented (LibTorch itself is not); any
 # undefined behaviour aborts, so a sanitized test run fails on the first.

@@ -1,6 +1,6 @@
 function(mvrl_executable name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE mvrl::algorithms mvrl::envs mvrl::core)
+  target_link_libraries(${name} PRIVATE mvrl::algorithms mvrl::envs mvrl::core ${MVRL_MALLOC_LIB})
   mvrl_reuse_torch_pch(${name})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MVRL_BIN_DIR})
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -12,6 +12,7 @@ MVRL_PACKAGES=(
   cmake g++ make
   libtorch-dev
   libopenblas0-openmp   # without it LibTorch's matrix products are ~30x slower
+  libtcmalloc-minimal4  # a faster malloc for the executables (LibTorch's many small tensors)
   libeigen3-dev libbullet-dev libopencv-dev nlohmann-json3-dev catch2
   gnuplot-nox
   libgloo-dev           # c10d's ProcessGroupGloo: data-parallel training (core/distributed.cpp)

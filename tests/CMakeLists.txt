@@ -43,7 +43,7 @@ add_executable(mvrl_tests
   test_vec_env.cpp
   test_views.cpp
 )
-target_link_libraries(mvrl_tests PRIVATE mvrl_catch_main mvrl::algorithms mvrl::envs mvrl::core)
+target_link_libraries(mvrl_tests PRIVATE mvrl_catch_main mvrl::algorithms mvrl::envs mvrl::core ${MVRL_MALLOC_LIB})
 set_target_properties(mvrl_tests PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MVRL_BIN_DIR})
 mvrl_reuse_torch_pch(mvrl_tests)
 target_compile_definitions(mvrl_tests PRIVATE MVRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
