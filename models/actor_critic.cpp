@@ -4,7 +4,9 @@
 
 namespace mvrl {
 
-torch::Tensor ActionDist::sample() const { return categorical ? categorical->sample() : gaussian->sample(); }
+torch::Tensor ActionDist::sample(c10::optional<at::Generator> generator) const {
+  return categorical ? categorical->sample(generator) : gaussian->sample(generator);
+}
 torch::Tensor ActionDist::mode() const { return categorical ? categorical->mode() : gaussian->mode(); }
 torch::Tensor ActionDist::log_prob(const torch::Tensor& a) const {
   return categorical ? categorical->log_prob(a) : gaussian->log_prob(a);

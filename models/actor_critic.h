@@ -22,7 +22,7 @@ namespace mvrl {
 struct ActionDist {
   std::optional<Categorical> categorical;
   std::optional<DiagGaussian> gaussian;
-  torch::Tensor sample() const;
+  torch::Tensor sample(c10::optional<at::Generator> generator = c10::nullopt) const;
   torch::Tensor mode() const;
   torch::Tensor log_prob(const torch::Tensor& actions) const;
   torch::Tensor entropy() const;

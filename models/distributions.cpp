@@ -10,8 +10,8 @@ constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
 
 Categorical::Categorical(torch::Tensor l) : logits(torch::log_softmax(l, -1)) {}
 
-torch::Tensor Categorical::sample() const {
-  return torch::multinomial(logits.exp(), 1, /*replacement=*/true).squeeze(-1);
+torch::Tensor Categorical::sample(c10::optional<at::Generator> generator) const {
+  return torch::multinomial(logits.exp(), 1, /*replacement=*/true, generator).squeeze(-1);
 }
 
 torch::Tensor Categorical::mode() const { return logits.argmax(-1); }
@@ -25,9 +25,10 @@ torch::Tensor Categorical::entropy() const { return -(logits.exp() * logits).sum
 DiagGaussian::DiagGaussian(torch::Tensor m, torch::Tensor s)
     : mean(std::move(m)), log_std(s.expand_as(mean)) {}
 
-torch::Tensor DiagGaussian::sample() const {
+torch::Tensor DiagGaussian::sample(c10::optional<at::Generator> generator) const {
   torch::NoGradGuard no_grad;
-  return mean + log_std.exp() * torch::randn_like(mean);
+  if (!generator) return mean + log_std.exp() * torch::randn_like(mean);
+  return mean + log_std.exp() * torch::randn(mean.sizes(), generator, mean.options());
 }
 
 torch::Tensor DiagGaussian::rsample() const { return mean + log_std.exp() * torch::randn_like(mean); }

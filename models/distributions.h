@@ -11,7 +11,8 @@ struct Categorical {
   torch::Tensor logits;  // [B, n], normalised to log-probabilities
 
   explicit Categorical(torch::Tensor unnormalised_logits);
-  torch::Tensor sample() const;              // int64 [B]
+  // `generator`: whose numbers (default: torch's default generator).
+  torch::Tensor sample(c10::optional<at::Generator> generator = c10::nullopt) const;  // int64 [B]
   torch::Tensor mode() const;                // int64 [B]
   torch::Tensor log_prob(const torch::Tensor& actions) const;  // [B]
   torch::Tensor entropy() const;             // [B]
@@ -21,7 +22,7 @@ struct DiagGaussian {
   torch::Tensor mean, log_std;  // [B, d] (log_std broadcastable)
 
   DiagGaussian(torch::Tensor mean, torch::Tensor log_std);
-  torch::Tensor sample() const;      // [B, d]
+  torch::Tensor sample(c10::optional<at::Generator> generator = c10::nullopt) const;  // [B, d]
   torch::Tensor rsample() const;     // reparameterised, [B, d]
   torch::Tensor mode() const { return mean; }
   torch::Tensor log_prob(const torch::Tensor& x) const;  // [B]

@@ -119,7 +119,10 @@ TEST_CASE("export: policies with memory carry it as the script's state, bit for 
   const std::string mvpt_dir = mvrl_test::temp_dir("export_filtering");
   const std::string mvpt =
       train("cartpole_mvpt.json", R"(["mv-pt"])", 2048, mvpt_dir,
-            {{"mv-pt", {{"model", {{"filtering_posterior", true}, {"learner", {{"objective", "elbo"}}}}}}}});
+            {{"mv-pt",
+              {{"pretrain_iterations", 5},
+               {"model_iterations", 1},
+               {"model", {{"filtering_posterior", true}, {"learner", {{"objective", "elbo"}}}}}}}});
   for (int view : {0, 1}) check_round_trip(mvpt, "mv-pt", view, mvpt_dir + "/mvpt.pt", std::nullopt, true);
   // Continuous actions (Pendulum): float actions equal to the last bit only if
   // every state step does; MV-PT's memory then reads the action itself.
@@ -133,7 +136,8 @@ TEST_CASE("export: policies with memory carry it as the script's state, bit for 
        {{"random_rollouts", 4},
         {"target_rollouts", 4},
         {"pretrain_iterations", 5},
-        {"ppo", {{"horizon", 256}}},
+        {"model_iterations", 1},
+        {"ppo", {{"horizon", 256}, {"epochs", 2}}},
         {"model", {{"filtering_posterior", true}, {"learner", {{"objective", "elbo"}}}}}}}};
   const std::string pmvpt = train("cartpole_mvpt.json", R"(["mv-pt"])", 2048, pmvpt_dir, to_pendulum);
   for (int view : {0, 1}) check_round_trip(pmvpt, "mv-pt", view, pmvpt_dir + "/mvpt.pt", std::nullopt, true);

@@ -106,6 +106,48 @@ TEST_CASE("ppo: checkpoint round trip restores model, optimizer and normaliser",
   MVRL_REQUIRE_THROWS_CONTAINING(c->load(rd2), "different architecture");
 }
 
+TEST_CASE("ppo and ddpg-her: an agent samples from a generator of its own, not torch's default one", "[ppo][ddpg_her]") {
+  // Two runs from the same start, one with torch's default generator moved
+  // on between iterations (as test episodes and other agents move it): the
+  // same log, so the agent's rollouts, shuffles and replay draws are its own.
+  json parking = {{"name", "parking"}, {"options", {{"layout", "2019"}, {"max_episode_steps", 10}}},
+                  {"views", {{{"name", "original"}, {"type", "identity"}}}}};
+  ConfigReader pr(parking, "env");
+  const EnvConfig parking_env = read_env_config(pr);
+  struct Case {
+    std::string method;
+    EnvConfig env;
+    json section;
+  };
+  const std::vector<Case> cases = {
+      {"ppo", cartpole_env(), {{"num_envs", 2}, {"horizon", 32}, {"minibatch_size", 16}, {"fused_update", true}}},
+      {"ppo", cartpole_env(), {{"num_envs", 2}, {"horizon", 32}, {"minibatch_size", 16}, {"fused_update", false}}},
+      {"ddpg-her", parking_env,
+       {{"hidden", {16}}, {"batch_size", 8}, {"batches", 2}, {"cycles", 1}, {"steps_per_cycle", 5}, {"random_eps", 0.3}}}};
+  for (const Case& k : cases) {
+    INFO(k.method << " " << k.section.dump());
+    const std::string dir = mvrl_test::temp_dir("agent_generator");
+    std::vector<std::string> logs;
+    for (bool disturb : {false, true}) {
+      torch::manual_seed(7);
+      ConfigReader r(k.section, k.method);
+      auto t = make_trainer(k.method, r, TrainerContext{k.env, 3, 4096});
+      const std::string file = dir + "/" + std::to_string(disturb) + ".csv";
+      {
+        ScalarWriter log(file);
+        for (int i = 0; i < 6; ++i) {
+          if (disturb) (void)torch::rand({97});
+          t->train_until(t->interactions() + 1, log);
+        }
+      }
+      logs.push_back(file);
+    }
+    const auto a = rows(logs[0]), b = rows(logs[1]);
+    REQUIRE(a.size() > 3);
+    REQUIRE(a == b);
+  }
+}
+
 TEST_CASE("ppo: a resumed run reaches the same numbers as an uninterrupted one", "[ppo]") {
   for (bool recurrent : {false, true}) {
     const std::string dir = mvrl_test::temp_dir("ppo_resume");

@@ -6,6 +6,7 @@
 #include "algorithms/ppo/ppo_fused.h"
 #include "algorithms/rl_math.h"
 #include "algorithms/trainer_support.h"
+#include "core/torch_generator.h"
 #include "ppo_test_access.h"
 #include "test_helpers.h"
 
@@ -185,9 +186,12 @@ TEST_CASE("ppo fused: one update from the same state gives the same parameters o
     for (const auto& p : PpoAgentTestAccess::model(*fused)->parameters()) start.push_back(p.detach().clone());
     const auto initial = PpoAgentTestAccess::model(*autograd)->parameters();
     for (size_t i = 0; i < start.size(); ++i) REQUIRE(torch::equal(start[i], initial[i]));
-    torch::manual_seed(8);  // the same minibatches
+    // The same minibatches on both paths (each agent shuffles with its own generator).
+    for (PpoAgent* agent : {fused.get(), autograd.get()})
+      PpoAgentTestAccess::set_shuffle(*agent, [g = make_cpu_generator(8)](int64_t n) mutable {
+        return torch::randperm(n, g, torch::TensorOptions().dtype(torch::kInt64));
+      });
     const PpoStats a = PpoAgentTestAccess::update(*fused, rollout);
-    torch::manual_seed(8);
     const PpoStats b = PpoAgentTestAccess::update(*autograd, rollout);
     const auto pa = PpoAgentTestAccess::model(*fused)->parameters(), pb = PpoAgentTestAccess::model(*autograd)->parameters();
     double moved = 0, differ = 0;

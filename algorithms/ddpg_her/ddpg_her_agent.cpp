@@ -7,6 +7,8 @@
 #include "algorithms/policy_export.h"
 #include "algorithms/rl_math.h"
 #include "core/device.h"
+#include "core/rng.h"
+#include "core/torch_generator.h"
 #include "envs/registry.h"
 
 namespace mvrl {
@@ -79,7 +81,7 @@ DdpgHerAgent::DdpgHerAgent(const DdpgHerConfig& c, ObservationAdapter adapter, s
                            std::optional<ReplayEncoding> replay)
     : config_(c), adapter_(std::move(adapter)), replay_(std::move(replay)), env_proto_(std::move(goal_env)),
       env_(std::move(env)),
-      tag_(std::move(tag)), policy_(*this) {
+      tag_(std::move(tag)), policy_(*this), generator_(make_cpu_generator(derive_seed(seed, RngStream::kAgent))) {
   goal_env_ = env_proto_ ? as_goal_env(*env_proto_) : nullptr;
   if (!goal_env_) throw std::invalid_argument("DDPG+HER needs a goal-conditioned env (e.g. parking)");
   const Space& as = env_->action_space();
@@ -125,6 +127,8 @@ void DdpgHerAgent::set_data_parallel(std::shared_ptr<DataParallelGroup> group, u
   actor_opt_->set_data_parallel(group_);  // rank 0's parameters on every rank
   critic_opt_->set_data_parallel(group_);
   if (!group_) return;
+  // Rank r > 0 explores and samples from a generator of its own (rank 0's is a one-process run's).
+  if (group_->rank() > 0) generator_ = make_cpu_generator(derive_seed(seed, RngStream::kAgent, static_cast<uint64_t>(group_->rank())));
   {
     torch::NoGradGuard no_grad;
     polyak_update(*actor_target_, *actor_, 0.0);  // a copy
@@ -158,14 +162,16 @@ torch::Tensor DdpgHerAgent::input(const torch::Tensor& obs, const torch::Tensor&
   return torch::cat({obs_norm_->normalize(obs.to(dev).clamp(-c, c)), goal_norm_->normalize(goal.to(dev).clamp(-c, c))}, 1);
 }
 
-torch::Tensor DdpgHerAgent::actions(const torch::Tensor& obs, const torch::Tensor& goal, bool explore) {
+torch::Tensor DdpgHerAgent::actions(const torch::Tensor& obs, const torch::Tensor& goal, bool explore,
+                                    c10::optional<at::Generator> generator) {
   torch::NoGradGuard no_grad;
   auto u = torch::tanh(actor_->forward(input(obs, goal))).to(torch::kCPU);
   if (!explore) return u;
   // Baselines: Gaussian noise, clip, then with probability random_eps a uniform action.
-  u = (u + config_.noise_eps * torch::randn_like(u)).clamp(-1.0, 1.0);
-  const auto random = torch::rand_like(u) * 2.0 - 1.0;
-  const auto pick = (torch::rand({u.size(0), 1}) < config_.random_eps).to(torch::kFloat32);
+  const auto f = torch::TensorOptions().dtype(torch::kFloat32);
+  u = (u + config_.noise_eps * torch::randn(u.sizes(), generator, f)).clamp(-1.0, 1.0);
+  const auto random = torch::rand(u.sizes(), generator, f) * 2.0 - 1.0;
+  const auto pick = (torch::rand({u.size(0), 1}, generator, f) < config_.random_eps).to(torch::kFloat32);
   return u + pick * (random - u);
 }
 
@@ -177,7 +183,7 @@ torch::Tensor DdpgHerAgent::to_env_actions(const torch::Tensor& unit) const {
 
 void DdpgHerAgent::collect_step() {
   const GoalObs cur = split_goal_obs(obs_, stored_adapter(), goal_dim_);
-  const torch::Tensor u = actions(features(cur.obs), cur.desired, /*explore=*/true);
+  const torch::Tensor u = actions(features(cur.obs), cur.desired, /*explore=*/true, generator_);
   const torch::Tensor env_action = to_env_actions(u);
   VecStep s = env_->step(env_action);
   if (step_observer_) step_observer_(obs_, env_action, s);
@@ -245,7 +251,7 @@ class FrozenParameters {
 
 std::map<std::string, double> DdpgHerAgent::update() {
   const auto dev = runtime_device();
-  const HerBatch b = buffer_->sample(config_.batch_size, config_.replay_strategy, config_.replay_k, *goal_env_);
+  const HerBatch b = buffer_->sample(config_.batch_size, config_.replay_strategy, config_.replay_k, *goal_env_, generator_);
   const auto x = input(features(b.obs), b.goal), x_next = input(features(b.obs_next), b.goal);
   const auto action = b.action.to(dev), reward = b.reward.to(dev).unsqueeze(1);
   torch::Tensor target;
@@ -332,6 +338,7 @@ void DdpgHerAgent::save(CheckpointWriter& ckpt, const std::string& prefix) {
   critic_opt_->save(ckpt, prefix + "critic_opt");
   buffer_->save(ckpt, prefix + "buffer.");
   ckpt.add_counter(prefix + "cycles", cycles_);
+  ckpt.add_tensor(prefix + "generator", generator_.get_state());
   ckpt.add_counter(prefix + "updates", updates_);
   ckpt.add_json(prefix + "period", period_);
   ckpt.add_json(prefix + "env", env_->save_state());
@@ -363,6 +370,8 @@ void DdpgHerAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
   critic_opt_->load(ckpt, prefix + "critic_opt");
   buffer_->load(ckpt, prefix + "buffer.");
   cycles_ = ckpt.counter(prefix + "cycles");
+  // Checkpoints from before agents had generators of their own: the seeded one goes on.
+  if (ckpt.has_tensor(prefix + "generator")) generator_.set_state(ckpt.tensor(prefix + "generator"));
   updates_ = ckpt.counter(prefix + "updates");
   period_ = ckpt.json_value(prefix + "period").get<std::map<std::string, double>>();
   env_->load_state(ckpt.json_value(prefix + "env"));

@@ -87,7 +87,10 @@ class DdpgHerAgent : public Agent {
   AgentTiming timing() const override { return {rollout_seconds_, update_seconds_, updates_}; }
 
   // Actions in [-1, 1] for normalised-space inputs (raw o, g in, clipped and normalised here).
-  torch::Tensor actions(const torch::Tensor& obs, const torch::Tensor& goal, bool explore);
+  // `generator`: the exploration's numbers (default: torch's default generator,
+  // as test episodes draw; training draws from the agent's own).
+  torch::Tensor actions(const torch::Tensor& obs, const torch::Tensor& goal, bool explore,
+                        c10::optional<at::Generator> generator = c10::nullopt);
   // Env actions (the action space's bounds) from [-1, 1].
   torch::Tensor to_env_actions(const torch::Tensor& unit) const;
   // One gradient update of critic and actor on a sampled batch; the losses.
@@ -140,6 +143,7 @@ class DdpgHerAgent : public Agent {
   // Sums over the current logging period (saved, so a resumed log is identical).
   std::map<std::string, double> period_;
   std::shared_ptr<DataParallelGroup> group_;
+  at::Generator generator_;  // exploration and replay sampling in training (core/torch_generator.h)
   int64_t world_ = 1;
   // Data-parallel: this cycle's normaliser inputs, merged at its end (empty between cycles).
   std::vector<torch::Tensor> obs_norm_rows_, goal_norm_rows_;

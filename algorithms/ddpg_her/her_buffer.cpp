@@ -52,13 +52,13 @@ std::pair<int64_t, int64_t> HerReplayBuffer::episode_of(int64_t index) const {
   return {ep_start_[s].item<int64_t>(), ep_end_[s].item<int64_t>()};
 }
 
-HerBatch HerReplayBuffer::sample(int64_t batch, HerStrategy strategy, int64_t replay_k,
-                                 const GoalEnv& env) const {
+HerBatch HerReplayBuffer::sample(int64_t batch, HerStrategy strategy, int64_t replay_k, const GoalEnv& env,
+                                 c10::optional<at::Generator> generator) const {
   const int64_t n = size();
   if (n == 0) throw std::logic_error("HER buffer: sample() before any episode was stored");
   const int64_t oldest = total_ - n;
   HerBatch b;
-  b.index = oldest + torch::randint(n, {batch}, torch::kInt64);
+  b.index = oldest + torch::randint(n, {batch}, generator, torch::TensorOptions().dtype(torch::kInt64));
   const auto s = slots(b.index);
   b.obs = obs_.index_select(0, s);
   b.obs_next = obs_next_.index_select(0, s);
@@ -71,8 +71,8 @@ HerBatch HerReplayBuffer::sample(int64_t batch, HerStrategy strategy, int64_t re
   b.relabelled = torch::zeros({batch}, torch::kBool);
   if (strategy != HerStrategy::kNone && replay_k > 0) {
     const double future_p = 1.0 - 1.0 / (1.0 + static_cast<double>(replay_k));
-    b.relabelled = torch::rand({batch}) < future_p;
-    const auto u = torch::rand({batch}, torch::kFloat64);
+    b.relabelled = torch::rand({batch}, generator, torch::TensorOptions().dtype(torch::kFloat32)) < future_p;
+    const auto u = torch::rand({batch}, generator, torch::TensorOptions().dtype(torch::kFloat64));
     torch::Tensor source;
     switch (strategy) {
       case HerStrategy::kFuture:

@@ -41,7 +41,9 @@ class HerReplayBuffer {
   std::pair<int64_t, int64_t> episode_of(int64_t index) const;
 
   // Draws from torch's default generator (the run seed fixes it).
-  HerBatch sample(int64_t batch, HerStrategy strategy, int64_t replay_k, const GoalEnv& env) const;
+  // `generator`: whose numbers pick the rows and goals (default: torch's default generator).
+  HerBatch sample(int64_t batch, HerStrategy strategy, int64_t replay_k, const GoalEnv& env,
+                  c10::optional<at::Generator> generator = c10::nullopt) const;
 
   void save(CheckpointWriter& ckpt, const std::string& prefix) const;
   void load(CheckpointReader& ckpt, const std::string& prefix);

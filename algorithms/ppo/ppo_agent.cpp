@@ -7,12 +7,15 @@
 #include "algorithms/policy_export.h"
 #include "algorithms/rl_math.h"
 #include "core/device.h"
+#include "core/rng.h"
+#include "core/torch_generator.h"
 
 namespace mvrl {
 
 PpoAgent::PpoAgent(const PpoConfig& c, ObservationAdapter adapter, std::unique_ptr<VecEnv> env,
                    int64_t total_interactions, std::string tag, uint64_t seed)
-    : config_(c), adapter_(std::move(adapter)), env_(std::move(env)), tag_(std::move(tag)), policy_(*this) {
+    : config_(c), adapter_(std::move(adapter)), env_(std::move(env)), tag_(std::move(tag)), policy_(*this),
+      generator_(make_cpu_generator(derive_seed(seed, RngStream::kAgent))) {
   const Space& as = env_->action_space();
   model_ = ActorCritic(ActorCriticOptions(adapter_.dim(), as.is_discrete() ? as.n : as.flat_size(), as.is_discrete())
                            .hidden(c.hidden)
@@ -45,6 +48,8 @@ void PpoAgent::set_data_parallel(std::shared_ptr<DataParallelGroup> group, uint6
   if (fused_) fused_->prepare_act();  // the parameters may have changed
   total_updates_ = std::max<int64_t>(1, total_interactions_ / interactions_per_iteration());
   if (!group_) return;
+  // Rank r > 0 samples from a generator of its own (rank 0's is a one-process run's).
+  if (group_->rank() > 0) generator_ = make_cpu_generator(derive_seed(seed, RngStream::kAgent, static_cast<uint64_t>(group_->rank())));
   obs_ = env_->reset(seed, static_cast<int64_t>(group_->rank()) * env_->num_envs());
   starts_ = torch::ones({env_->num_envs()}, torch::kBool);
   state_ = model_->initial_state(env_->num_envs());
@@ -196,7 +201,7 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
       void* a = action_space.is_discrete() ? static_cast<void*>(fused_actions.data_ptr<int64_t>() + t * N)
                                            : static_cast<void*>(fused_actions.data_ptr<float>() + t * N * A);
       fused_->act_into(x, /*deterministic=*/false, a, fused_logps.data_ptr<float>() + t * N,
-                       fused_values.data_ptr<float>() + t * N);
+                       fused_values.data_ptr<float>() + t * N, generator_);
       // The env's own buffers, no copy: s.obs stays valid through the next
       // step, which is all obs_ needs. Box actions are read as rows where
       // they lie; the VecEnv converts Discrete ones.
@@ -205,7 +210,7 @@ PpoAgent::Rollout PpoAgent::collect(ScalarWriter& log, int64_t step_base) {
                                         : &env_->step_in_place(static_cast<const float*>(a));
     } else {
       auto [dist, v] = model_->forward(x, config_.recurrent ? &state_ : nullptr);
-      action = dist.sample(), log_prob = dist.log_prob(action), value = v;
+      action = dist.sample(generator_for(generator_, x.device())), log_prob = dist.log_prob(action), value = v;
       step = &env_->step_in_place(action);
     }
     const VecStep& s = *step;
@@ -357,14 +362,14 @@ PpoStats PpoAgent::update(const Rollout& r) {
     // (time-major); the recurrent path also keeps each one's sequences.
     std::vector<torch::Tensor> rows_of, sequences_of;
     if (!config_.recurrent) {
-      torch::Tensor perm = shuffle_ ? shuffle_(M) : torch::randperm(M, torch::TensorOptions().dtype(torch::kInt64));
+      torch::Tensor perm = shuffle_ ? shuffle_(M) : torch::randperm(M, generator_, torch::TensorOptions().dtype(torch::kInt64));
       if (!fused_) perm = perm.to(dev);
       for (int64_t start = 0; start < M; start += minibatch_size)
         rows_of.push_back(perm.slice(0, start, std::min(M, start + minibatch_size)));
     } else {
       const int64_t per_mb = std::max<int64_t>(1, minibatch_size / L);
       const torch::Tensor perm =
-          (shuffle_ ? shuffle_(K) : torch::randperm(K, torch::TensorOptions().dtype(torch::kInt64))).to(dev);
+          (shuffle_ ? shuffle_(K) : torch::randperm(K, generator_, torch::TensorOptions().dtype(torch::kInt64))).to(dev);
       for (int64_t start = 0; start < K; start += per_mb) {
         const torch::Tensor ks = perm.slice(0, start, std::min(K, start + per_mb));
         // Row of (t, k) in [T*N]: (s*L + t)*N + n with k = s*N + n.
@@ -487,6 +492,7 @@ void PpoAgent::save(CheckpointWriter& ckpt, const std::string& prefix) {
   ckpt.add_tensor(prefix + "obs.present", obs_.present);
   ckpt.add_tensor(prefix + "obs.active", obs_.active);
   ckpt.add_tensor(prefix + "starts", starts_);
+  ckpt.add_tensor(prefix + "generator", generator_.get_state());
   if (state_.defined()) {
     ckpt.add_tensor(prefix + "state.actor_h", state_.actor_h);
     ckpt.add_tensor(prefix + "state.actor_c", state_.actor_c);
@@ -506,6 +512,8 @@ void PpoAgent::load(CheckpointReader& ckpt, const std::string& prefix) {
   obs_.present = ckpt.tensor(prefix + "obs.present");
   obs_.active = ckpt.tensor(prefix + "obs.active");
   starts_ = ckpt.tensor(prefix + "starts");
+  // Checkpoints from before agents had generators of their own: the seeded one goes on.
+  if (ckpt.has_tensor(prefix + "generator")) generator_.set_state(ckpt.tensor(prefix + "generator"));
   if (state_.defined())
     state_ = {ckpt.tensor(prefix + "state.actor_h").to(dev), ckpt.tensor(prefix + "state.actor_c").to(dev),
               ckpt.tensor(prefix + "state.critic_h").to(dev), ckpt.tensor(prefix + "state.critic_c").to(dev)};

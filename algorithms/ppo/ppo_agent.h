@@ -135,6 +135,9 @@ class PpoAgent : public Agent {
   std::unique_ptr<FlatAdam> optimizer_;
   std::unique_ptr<FusedPpo> fused_;  // set when the model and device allow it
   PpoPolicy policy_;
+  // The rollout's action sampling and the epochs' shuffles (test episodes
+  // sample from torch's default generator; core/torch_generator.h).
+  at::Generator generator_;
   std::shared_ptr<DataParallelGroup> group_;
   int64_t world_ = 1;
   torch::Tensor rollout_moments_;  // data-parallel: [n, sum, sum of squares] of this rank's rollout so far

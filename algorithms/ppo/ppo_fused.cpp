@@ -220,17 +220,18 @@ void FusedPpo::forward_rows(Net& net, const float* x, int64_t rows, float* out) 
   }
 }
 
-FusedPpo::Act FusedPpo::act(const torch::Tensor& obs, bool deterministic) {
+FusedPpo::Act FusedPpo::act(const torch::Tensor& obs, bool deterministic, c10::optional<at::Generator> generator) {
   const int64_t N = obs.size(0);
   Act r;
   r.log_prob = torch::empty({N});
   r.value = torch::empty({N});
   r.action = discrete_ ? torch::empty({N}, torch::kInt64) : torch::empty({N, action_dim_});
-  act_into(obs, deterministic, r.action.data_ptr(), r.log_prob.data_ptr<float>(), r.value.data_ptr<float>());
+  act_into(obs, deterministic, r.action.data_ptr(), r.log_prob.data_ptr<float>(), r.value.data_ptr<float>(), generator);
   return r;
 }
 
-void FusedPpo::act_into(const torch::Tensor& obs_in, bool deterministic, void* action, float* lp, float* v) {
+void FusedPpo::act_into(const torch::Tensor& obs_in, bool deterministic, void* action, float* lp, float* v,
+                        c10::optional<at::Generator> generator) {
   torch::NoGradGuard no_grad;
   TORCH_CHECK(!actor_.weight_t.empty(), "FusedPpo::act: call prepare_act() first");
   const torch::Tensor obs = obs_in.contiguous();
@@ -243,9 +244,9 @@ void FusedPpo::act_into(const torch::Tensor& obs_in, bool deterministic, void* a
     const bool sized = noise_.defined() && noise_.size(0) == N && (discrete_ || noise_.size(1) == A);
     if (!sized) noise_ = discrete_ ? torch::empty({N}) : torch::empty({N, A});
     if (discrete_)
-      noise_.uniform_();
+      noise_.uniform_(0, 1, generator);
     else
-      noise_.normal_();
+      noise_.normal_(0, 1, generator);
   }
   const torch::Tensor& noise = noise_;
   heads_.resize(static_cast<size_t>(N * A));

@@ -58,11 +58,13 @@ class FusedPpo {
     torch::Tensor action, log_prob, value;
   };
   void prepare_act();
-  Act act(const torch::Tensor& obs, bool deterministic = false);
+  // `generator`: where the sampling noise comes from (default: torch's default generator).
+  Act act(const torch::Tensor& obs, bool deterministic = false, c10::optional<at::Generator> generator = c10::nullopt);
   // The same written through pointers to N rows: `action` is int64 [N] for
   // a Discrete head, float [N, A] for a Gaussian one. The rollout writes
   // straight into its [T, N] buffers with this: no tensor per step.
-  void act_into(const torch::Tensor& obs, bool deterministic, void* action, float* log_prob, float* value);
+  void act_into(const torch::Tensor& obs, bool deterministic, void* action, float* log_prob, float* value,
+                c10::optional<at::Generator> generator = c10::nullopt);
 
  private:
   struct Layer {
