@@ -30,7 +30,7 @@ option(MVRL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 option(MVRL_TCMALLOC "Link mvrl's executables and tests with tcmalloc_minimal when it is installed" ${MVRL_TOP_LEVEL})
 
 # LibTorch allocates and frees many small tensors per op; tcmalloc serves
-# them faster than glibc's malloc (MV-PT's model updates 13-20% faster, the
+# them faster than glibc's malloc (MV-PT's model updates 13% faster, the
 # same results: docs/benchmarks.md). Only executables link it, never the
 # libraries, so a project that links mvrl keeps its own allocator; the
 # sanitizers bring their own.

@@ -38,7 +38,8 @@ enum class RngStream : uint64_t {
   kRobustnessEval = 9999,   // the robustness sweep's test envs
   kDataParallelRank = 5000, // + rank: a data-parallel rank's torch generator (rank 0 keeps the run's seed)
   // From an agent's seed (its training envs' seed).
-  kAgent = 6000,            // + data-parallel rank: the agent's own torch generator (core/torch_generator.h)
+  kAgent = 6000,            // + data-parallel rank: the agent's own torch generator (core/torch_generator.h);
+                            // its envs take indices 0, 1, ... of the same seed, so below 6,000 envs per agent
   // From a Pong dataset or model experiment's seed.
   kPongPairModel = 0,       // + partner view index: the pair's torch generator
   kPongPairData = 100,      // + partner view index: its training sequences

@@ -119,9 +119,22 @@ TEST_CASE("ppo and ddpg-her: an agent samples from a generator of its own, not t
     EnvConfig env;
     json section;
   };
+  json pendulum = {{"name", "pendulum"}, {"views", {{{"name", "original"}, {"type", "identity"}}}}};
+  ConfigReader pe(pendulum, "env");
+  const EnvConfig pendulum_env = read_env_config(pe);
+  const json small = {{"num_envs", 2}, {"horizon", 32}, {"minibatch_size", 16}};
+  auto with = [&](json extra) {
+    json j = small;
+    j.merge_patch(extra);
+    return j;
+  };
+  // Categorical and Gaussian heads, the fused and autograd paths, the recurrent shuffle of sequences.
   const std::vector<Case> cases = {
-      {"ppo", cartpole_env(), {{"num_envs", 2}, {"horizon", 32}, {"minibatch_size", 16}, {"fused_update", true}}},
-      {"ppo", cartpole_env(), {{"num_envs", 2}, {"horizon", 32}, {"minibatch_size", 16}, {"fused_update", false}}},
+      {"ppo", cartpole_env(), with({{"fused_update", true}})},
+      {"ppo", cartpole_env(), with({{"fused_update", false}})},
+      {"ppo", pendulum_env, with({{"fused_update", true}})},
+      {"ppo", pendulum_env, with({{"fused_update", false}})},
+      {"ppo", cartpole_env(), with({{"recurrent", true}, {"bptt", 8}})},
       {"ddpg-her", parking_env,
        {{"hidden", {16}}, {"batch_size", 8}, {"batches", 2}, {"cycles", 1}, {"steps_per_cycle", 5}, {"random_eps", 0.3}}}};
   for (const Case& k : cases) {
@@ -142,9 +155,14 @@ TEST_CASE("ppo and ddpg-her: an agent samples from a generator of its own, not t
       }
       logs.push_back(file);
     }
-    const auto a = rows(logs[0]), b = rows(logs[1]);
+    const auto a = read_scalars(logs[0]), b = read_scalars(logs[1]);
     REQUIRE(a.size() > 3);
-    REQUIRE(a == b);
+    REQUIRE(a.size() == b.size());
+    for (size_t i = 0; i < a.size(); ++i) {  // exact values, not printed ones
+      INFO(a[i].tag << " at " << a[i].step);
+      REQUIRE(a[i].tag == b[i].tag);
+      REQUIRE(a[i].value == b[i].value);
+    }
   }
 }
 

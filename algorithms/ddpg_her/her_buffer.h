@@ -40,7 +40,7 @@ class HerReplayBuffer {
   // Absolute [start, end) of the episode holding transition `index`.
   std::pair<int64_t, int64_t> episode_of(int64_t index) const;
 
-  // Draws from torch's default generator (the run seed fixes it).
+  // Draws from `generator` (DDPG+HER passes its own; default: torch's default generator).
   // `generator`: whose numbers pick the rows and goals (default: torch's default generator).
   HerBatch sample(int64_t batch, HerStrategy strategy, int64_t replay_k, const GoalEnv& env,
                   c10::optional<at::Generator> generator = c10::nullopt) const;

@@ -150,7 +150,7 @@ class PpoAgent : public Agent {
   torch::Tensor starts_;  // bool [N]: obs_ begins an episode
   RecurrentState state_;
   StepObserver observer_;
-  // The order of an epoch's rows (or sequences): torch::randperm(n), unless
+  // The order of an epoch's rows (or sequences): torch::randperm(n) from generator_, unless
   // a test sets it (tests/test_distributed.cpp gives ranks and a one-process
   // agent the same minibatch partition).
   std::function<torch::Tensor(int64_t n)> shuffle_;

@@ -52,7 +52,8 @@ class FusedPpo {
 
   // Rollout inference for obs [N, D]: samples an action per row (int64 [N],
   // or float [N, A]; the mode when `deterministic`), with its log-prob and
-  // the value, each [N]. Random numbers come from torch's generator. Call
+  // the value, each [N]. Random numbers come from `generator` (the agent's own;
+  // default: torch's default generator). Call
   // prepare_act() after every parameter update.
   struct Act {
     torch::Tensor action, log_prob, value;
