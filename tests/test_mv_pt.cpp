@@ -32,6 +32,25 @@ EnvConfig two_view_cartpole() {
   return read_env_config(r);
 }
 
+// Parking seen as itself and through the paper's noisy view, 10-step episodes.
+EnvConfig two_view_parking() {
+  json env = {{"name", "parking"},
+              {"options", {{"layout", "2019"}, {"max_episode_steps", 10}}},
+              {"views", {{{"name", "original"}, {"type", "identity"}}, {{"name", "noisy"}, {"type", "paper_noisy"}}}}};
+  ConfigReader r(env, "env");
+  return read_env_config(r);
+}
+
+// A tiny mv-pt-ddpg-her section: 2 random rollouts, one learner iteration per
+// refit (refits every model_every, which the tests set), one-step cycles.
+json tiny_mvpt_ddpg_section() {
+  return {{"random_rollouts", 2},
+          {"pretrain_iterations", 1},
+          {"model_iterations", 1},
+          {"model", {{"latent_dim", 4}, {"hidden", {16}}, {"learner", {{"length", 4}, {"batch", 4}}}}},
+          {"ddpg-her", {{"hidden", {16}}, {"batch_size", 8}, {"batches", 1}, {"cycles", 1}, {"steps_per_cycle", 1}}}};
+}
+
 std::unique_ptr<Trainer> mvpt(const EnvConfig& env, json section, int64_t total = 10000) {
   // Short windows: random Cartpole episodes last 8 to ~60 steps.
   section["model"] = {{"learner", {{"length", 6}, {"batch", 16}, {"view_lr", 1e-3}}}};
@@ -129,18 +148,9 @@ TEST_CASE("mv-pt: the agent's episodes feed the policy view only, or every view 
 TEST_CASE("mv-pt: MV-PT with DDPG+HER refits its encoder on agent data", "[mv_pt]") {
   // Algorithm 2, line 4: the model trains on D_rand and D_RL. Parking, two
   // views, 10-step episodes; refits of 1 learner iteration every 20 interactions.
-  json env = {{"name", "parking"},
-              {"options", {{"layout", "2019"}, {"max_episode_steps", 10}}},
-              {"views", {{{"name", "original"}, {"type", "identity"}}, {{"name", "noisy"}, {"type", "paper_noisy"}}}}};
-  ConfigReader er(env, "env");
-  const EnvConfig cfg = read_env_config(er);
-  json section = {{"random_rollouts", 2},
-                  {"pretrain_iterations", 1},
-                  {"model_iterations", 1},
-                  {"model_every", 20},
-                  {"model", {{"latent_dim", 4}, {"hidden", {16}}, {"learner", {{"length", 4}, {"batch", 4}}}}},
-                  {"ddpg-her",
-                   {{"hidden", {16}}, {"batch_size", 8}, {"batches", 1}, {"cycles", 1}, {"steps_per_cycle", 1}}}};
+  const EnvConfig cfg = two_view_parking();
+  json section = tiny_mvpt_ddpg_section();
+  section["model_every"] = 20;
   ConfigReader r(section, "mv-pt-ddpg-her");
   auto t = make_trainer("mv-pt-ddpg-her", r, TrainerContext{cfg, 0, 1000});
   const std::string dir = mvrl_test::temp_dir("mvpt_ddpg_refit");
@@ -176,19 +186,10 @@ TEST_CASE("mv-pt: with DDPG+HER the same trainer records target episodes and kee
   // One MV-PT over either agent: target_policy_episodes, written for PPO,
   // works with DDPG+HER too, and its data (the other view's observation part)
   // and counts survive save and load.
-  json env = {{"name", "parking"},
-              {"options", {{"layout", "2019"}, {"max_episode_steps", 10}}},
-              {"views", {{{"name", "original"}, {"type", "identity"}}, {{"name", "noisy"}, {"type", "paper_noisy"}}}}};
-  ConfigReader er(env, "env");
-  const EnvConfig cfg = read_env_config(er);
-  const json section = {{"random_rollouts", 2},
-                        {"pretrain_iterations", 1},
-                        {"model_iterations", 1},
-                        {"model_every", 10},
-                        {"target_policy_episodes", 1},
-                        {"model", {{"latent_dim", 4}, {"hidden", {16}}, {"learner", {{"length", 4}, {"batch", 4}}}}},
-                        {"ddpg-her",
-                         {{"hidden", {16}}, {"batch_size", 8}, {"batches", 1}, {"cycles", 1}, {"steps_per_cycle", 1}}}};
+  const EnvConfig cfg = two_view_parking();
+  json section = tiny_mvpt_ddpg_section();
+  section["model_every"] = 10;
+  section["target_policy_episodes"] = 1;
   auto make = [&] {
     ConfigReader r(section, "mv-pt-ddpg-her");
     return make_trainer("mv-pt-ddpg-her", r, TrainerContext{cfg, 0, 1000});
