@@ -1,6 +1,5 @@
 #include "algorithms/model_based/model_based_experiment.h"
 
-#include <cstdlib>
 #include <string>
 
 #include <cmath>
