@@ -2,26 +2,18 @@
 
 namespace mvrl {
 
-namespace {
-std::vector<int64_t> dims(const std::vector<Space>& spaces) {
-  std::vector<int64_t> d;
-  for (const auto& s : spaces) d.push_back(s.flat_size());
-  return d;
-}
-}  // namespace
-
 ObservationAdapter ObservationAdapter::single(const std::vector<Space>& spaces, int view) {
   ObservationAdapter a;
   a.kind = Kind::SingleView;
   a.view = view;
-  a.view_dims = dims(spaces);
+  a.view_dims = flat_sizes(spaces);
   return a;
 }
 
 ObservationAdapter ObservationAdapter::concat(const std::vector<Space>& spaces, bool indicator) {
   ObservationAdapter a;
   a.kind = Kind::Concat;
-  a.view_dims = dims(spaces);
+  a.view_dims = flat_sizes(spaces);
   a.indicator = indicator;
   return a;
 }

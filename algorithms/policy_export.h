@@ -70,10 +70,12 @@ class PolicyScript {
   // ObsNormalizerImpl::normalize of `x` (buffers <name>_mean, <name>_scale).
   std::string normalized(const std::string& name, const ObsNormalizerImpl& norm, const std::string& x);
 
-  // For a policy on a learned representation (MV-PT's PPO reads the
-  // latent): the method that owns it writes the representation here first,
-  // and the policy reads it as its input.
-  std::function<std::string(PolicyScript&)> representation;
+  // For a policy on a learned representation (MV-PT's agent reads the
+  // latent): the method that owns it writes the representation here, and
+  // the policy reads it as its input. The policy passes the views it feeds
+  // the representation, one flat float expression [n, d_j] per view (PPO:
+  // each whole view; DDPG+HER: each view's observation part, goals cut off).
+  std::function<std::string(PolicyScript&, const std::vector<std::string>& views)> representation;
 
   // The module, its forward defined; metadata attributes: view_names, action_kind.
   torch::jit::Module module(const std::vector<std::string>& view_names) const;

@@ -259,9 +259,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   }
   PolicyLearningJob* job = nullptr;
   RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
-    torch::manual_seed(rank == 0 ? static_cast<uint64_t>(seed)
-                                 : derive_seed(static_cast<uint64_t>(seed), RngStream::kDataParallelRank,
-                                               static_cast<uint64_t>(rank)));
+    torch::manual_seed(rank_seed(static_cast<uint64_t>(seed), rank));
     ConfigReader section(x.method_sections.at(method), method);
     auto built = std::make_unique<PolicyLearningJob>(
         x, make_trainer(method, section, TrainerContext{x.env, static_cast<uint64_t>(seed), x.total_interactions}),

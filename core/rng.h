@@ -60,6 +60,12 @@ inline uint64_t derive_seed(uint64_t seed, RngStream stream, uint64_t index = 0)
   return derive_seed(seed, static_cast<uint64_t>(stream) + index);
 }
 
+// A data-parallel rank's torch seed: rank 0 keeps `seed` (a one-process run
+// draws what it always drew), rank r > 0 its own stream.
+inline uint64_t rank_seed(uint64_t seed, int rank) {
+  return rank == 0 ? seed : derive_seed(seed, RngStream::kDataParallelRank, static_cast<uint64_t>(rank));
+}
+
 class Rng {
  public:
   explicit Rng(uint64_t seed = 0) { reseed(seed); }

@@ -42,6 +42,12 @@ int64_t Space::flat_size() const {
   return n;
 }
 
+std::vector<int64_t> flat_sizes(const std::vector<Space>& spaces) {
+  std::vector<int64_t> sizes;
+  for (const auto& s : spaces) sizes.push_back(s.flat_size());
+  return sizes;
+}
+
 std::string Space::describe() const {
   std::ostringstream os;
   if (is_discrete()) {

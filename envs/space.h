@@ -33,6 +33,9 @@ struct Space {
   std::string check(const Vec& x, bool check_bounds = true) const;
 };
 
+// Each space's flat_size(), in order (the widths of a multi-view observation's views).
+std::vector<int64_t> flat_sizes(const std::vector<Space>& spaces);
+
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 }  // namespace mvrl

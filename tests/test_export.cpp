@@ -24,7 +24,7 @@ namespace {
 
 std::string train(const std::string& config, const std::string& methods, int64_t interactions, const std::string& dir,
                   const json& patch = json::object()) {
-  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/" + config);
+  json c = load_config_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/" + config);
   c.merge_patch(patch);
   c["methods"] = json::parse(methods);
   c["seeds"] = {0};
@@ -147,17 +147,6 @@ TEST_CASE("export: a policy that cannot be written says so", "[export]") {
   RandomPolicy random(Space::discrete(2));
   PolicyScript script({Space::box({4}, -1.0f, 1.0f)}, Space::discrete(2));
   REQUIRE_THROWS_WITH(random.to_script(script), Catch::Contains("cannot be exported to TorchScript yet"));
-  // MV-PT with DDPG+HER: its actor reads the model's latent, which the script cannot hold yet.
-  const std::string dir = mvrl_test::temp_dir("export_mvpt_ddpg");
-  const json small = {{"mv-pt-ddpg-her",
-                       {{"random_rollouts", 2}, {"target_rollouts", 2}, {"pretrain_iterations", 1}, {"model_every", 200}}}};
-  TrainedRun run = load_trained_run(find_run_dir(train("parking_mvpt.json", R"(["mv-pt-ddpg-her"])", 200, dir, small),
-                                                 "mv-pt-ddpg-her"));
-  auto probe = make_multi_view_env(run.env);
-  REQUIRE_THROWS_WITH(export_policy(run.trainer->policy_for_view(0), probe->view_spaces(), probe->action_space(),
-                                    run.env.view_names, dir + "/never.pt"),
-                      Catch::Contains("DDPG+HER on a learned representation (mv-pt-ddpg-her) cannot be exported"));
-  CHECK_FALSE(std::filesystem::exists(dir + "/never.pt"));
 }
 
 TEST_CASE("export: DDPG+HER's actor acts as the trained one, bit for bit, per view and on both views", "[export][ddpg_her]") {
@@ -173,4 +162,31 @@ TEST_CASE("export: DDPG+HER's actor acts as the trained one, bit for bit, per vi
   check_round_trip(mvmf, "mv-mf-ddpg-her", 0, mvmf_dir + "/mvmf_ddpg.pt");
   for (int view : {0, 1})
     check_round_trip(mvmf, "mv-mf-ddpg-her", view, mvmf_dir + "/mvmf_ddpg.pt", ViewSchedule::fixed(view));
+  // MV-PT with DDPG+HER: the model's latent of each view's observation part
+  // (the goals cut off) in front of the actor, in the policy view and in the
+  // view the actor never trained in.
+  const std::string mvpt_dir = mvrl_test::temp_dir("export_mvpt_ddpg");
+  const json small = {{"mv-pt-ddpg-her",
+                       {{"random_rollouts", 2}, {"target_rollouts", 2}, {"pretrain_iterations", 1}, {"model_every", 200}}}};
+  const std::string mvpt = train("parking_mvpt.json", R"(["mv-pt-ddpg-her"])", 200, mvpt_dir, small);
+  for (int view : {0, 1}) check_round_trip(mvpt, "mv-pt-ddpg-her", view, mvpt_dir + "/mvpt_ddpg.pt");
+}
+
+TEST_CASE("export: MV-PT on image views (Pong) acts as the trained one, bit for bit", "[export][pong]") {
+  // The model's per-view VAEs read the flat 64x64 frames; the script reshapes
+  // each [B, 1, 64, 64] view as the run does.
+  const std::string dir = mvrl_test::temp_dir("export_pong_mvpt");
+  const json tiny = {
+      {"env", {{"options", {{"max_episode_steps", 50}}}}},
+      {"mv-pt",
+       {{"random_rollouts", 2},
+        {"target_rollouts", 2},
+        {"pretrain_iterations", 2},
+        {"model_iterations", 1},
+        {"model",
+         {{"latent_dim", 8}, {"memory_hidden", 16}, {"hidden", {16}},
+          {"learner", {{"prediction_minibatches", 2}, {"reconstruction_minibatches", 2}, {"batch", 4}, {"length", 4}}}}},
+        {"ppo", {{"num_envs", 1}, {"horizon", 64}, {"epochs", 1}, {"minibatch_size", 32}}}}}};
+  const std::string pong = train("pong_ppo_mirror.json", R"(["mv-pt"])", 128, dir, tiny);
+  for (int view : {0, 1}) check_round_trip(pong, "mv-pt", view, dir + "/pong_mvpt.pt");
 }

@@ -52,8 +52,9 @@ torch::Tensor DdpgHerPolicy::act(const VecObs& obs, bool deterministic) {
 
 void DdpgHerPolicy::to_script(PolicyScript& s) {
   DdpgHerAgent& a = agent_;
-  if (a.adapter_.kind == ObservationAdapter::Kind::Custom)
-    throw std::invalid_argument("DDPG+HER on a learned representation (mv-pt-ddpg-her) cannot be exported to TorchScript yet");
+  const bool learned = a.adapter_.kind == ObservationAdapter::Kind::Custom;
+  if (learned && !s.representation)
+    throw std::invalid_argument("a DDPG+HER policy on a learned representation cannot be exported without it");
   const int64_t G = a.goal_dim_;
   // split_goal_obs: each view is [observation part, achieved, desired]; the
   // desired goal is the mean over the views present, summed in view order.
@@ -69,7 +70,9 @@ void DdpgHerPolicy::to_script(PolicyScript& s) {
   desired = s.let("g", desired + " / torch.clamp(present.float().sum(1, keepdim=True), min=1.0)");
   const std::string c = script_number(a.config_.clip_obs);
   auto clipped = [&](const std::string& x) { return s.let("x", "torch.clamp(" + x + ", -" + c + ", " + c + ")"); };
-  const std::string obs_in = s.normalized("obs", *a.obs_norm_, clipped(s.adapted(a.adapter_, parts)));
+  // MV-PT's latent of the observation parts where the adapter is the model's.
+  const std::string features = learned ? s.representation(s, parts) : s.adapted(a.adapter_, parts);
+  const std::string obs_in = s.normalized("obs", *a.obs_norm_, clipped(features));
   const std::string goal_in = s.normalized("goal", *a.goal_norm_, clipped(desired));
   const std::string u = s.let("u", "torch.tanh(" + s.mlp("actor", *a.actor_, "torch.cat([" + obs_in + ", " + goal_in + "], 1)") + ")");
   const std::string low = s.tensor("action_low", a.action_low_), high = s.tensor("action_high", a.action_high_);

@@ -441,16 +441,13 @@ PairResult run_pair(const Config& x, const std::string& partner, std::shared_ptr
   // minibatch, drawn with its own generator; rank 0 validates and writes.
   options.group = data_parallel_group();
   const int world = options.group ? options.group->world_size() : 1, rank = options.group ? options.group->rank() : 0;
-  auto per_rank = [rank](uint64_t seed) {
-    return rank == 0 ? seed : derive_seed(seed, RngStream::kDataParallelRank, static_cast<uint64_t>(rank));
-  };
   PairJob* job = nullptr;
   RunLoop loop(options, [&]() -> std::unique_ptr<RunJob> {
-    torch::manual_seed(per_rank(derive_seed(x.seed, RngStream::kPongPairModel, stream)));
+    torch::manual_seed(rank_seed(derive_seed(x.seed, RngStream::kPongPairModel, stream), rank));
     auto learner = std::make_unique<MultiViewLearner>(make_model(x, 2, train->num_actions(), loader), x.learner, views);
     learner->set_data_parallel(options.group);  // rank 0's initial model on every rank
     auto built = std::make_unique<PairJob>(x, std::move(learner), loader, val, views,
-                                           per_rank(derive_seed(x.seed, RngStream::kPongPairData, stream)), world,
+                                           rank_seed(derive_seed(x.seed, RngStream::kPongPairData, stream), rank), world,
                                            /*evaluates=*/rank == 0);
     job = built.get();
     return built;

@@ -101,17 +101,11 @@ class MpcPolicy : public Policy {
   int64_t plans_ = 0;
 };
 
-std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
-  std::vector<int64_t> d;
-  for (const auto& s : spaces) d.push_back(s.flat_size());
-  return d;
-}
-
 class MvMbTrainer : public Trainer {
  public:
   MvMbTrainer(const MvMbConfig& c, const TrainerContext& ctx)
       : c_(c), ctx_(ctx), train_env_(ctx.env), probe_(make_multi_view_env(ctx.env)),
-        buffer_(view_dims(probe_->view_spaces()), probe_->action_space().is_discrete(), probe_->action_space().dim()),
+        buffer_(flat_sizes(probe_->view_spaces()), probe_->action_space().is_discrete(), probe_->action_space().dim()),
         model_(c.model, probe_->view_spaces(), probe_->action_space()),
         task_(make_task_model(ctx.env.name, c.task_reward)) {
     if (c.episode_steps > 0) train_env_.options["max_episode_steps"] = c.episode_steps;

@@ -120,7 +120,7 @@ torch::Tensor LatentModel::infer(int64_t view, const torch::Tensor& obs, bool sa
   return sample ? q.sample() : q.mean;
 }
 
-std::string LatentModel::to_script(PolicyScript& s, int64_t preferred) const {
+std::string LatentModel::to_script(PolicyScript& s, int64_t preferred, const std::vector<std::string>& views) const {
   // The filtering posterior reads the memory's h_{t-1}: the memory's (h, c)
   // become the script's state, stepped on the posterior mean and the action
   // once the policy has chosen it (LatentTracker::advance).
@@ -131,16 +131,19 @@ std::string LatentModel::to_script(PolicyScript& s, int64_t preferred) const {
     c_slot = s.add_state(options_.memory_hidden);
   }
   const int64_t k = latent_dim();
+  if (static_cast<int64_t>(views.size()) != num_views())
+    throw std::logic_error("LatentModel::to_script: " + std::to_string(views.size()) + " view inputs for " +
+                           std::to_string(num_views()) + " views");
   std::vector<std::string> latents;
   for (int64_t v = 0; v < num_views(); ++v) {
+    // Every view is an MLP VAE on the flat frame, image views included (the constructor's ViewSpec::vector_view).
     auto* vae = dynamic_cast<MlpVAEImpl*>(&model_->view_model(v));
-    if (!vae) throw std::invalid_argument("MV-PT on image views cannot be exported to TorchScript yet");
+    if (!vae) throw std::logic_error("LatentModel::to_script: view " + std::to_string(v) + " is not an MLP VAE");
     const std::string tag = "view" + std::to_string(v);
     // scale(): (obs - mean) / (std * decoder_std), the denominator formed as there.
     const std::string mean = s.tensor(tag + "_mean", mean_[static_cast<size_t>(v)]);
     const std::string denom = s.tensor(tag + "_scale", std_[static_cast<size_t>(v)] * options_.decoder_std);
-    const std::string x = s.let("x", "(views[" + std::to_string(v) + "].reshape(n, -1).float() - " + mean +
-                                         ") / " + denom);
+    const std::string x = s.let("x", "(" + views[static_cast<size_t>(v)] + " - " + mean + ") / " + denom);
     const std::string features = s.mlp(tag + "_encoder", *vae->encoder, x);
     std::string z = s.linear(tag + "_posterior_mean", *vae->posterior->mean, features);
     if (filtering()) {

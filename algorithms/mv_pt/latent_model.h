@@ -128,9 +128,9 @@ class LatentModel {
   // infer(obs, preferred) as TorchScript (mvrl_export): the posterior mean
   // of the view each row is inferred from (chosen by the presence mask, as
   // in "all" mode: the preferred view where present, else the first present
-  // one). Vector views without the filtering posterior only; throws
-  // std::invalid_argument otherwise.
-  std::string to_script(PolicyScript& script, int64_t preferred) const;
+  // one); with the filtering posterior the memory becomes the script's
+  // state. `views`: each view's flat float input [n, d_v] as an expression.
+  std::string to_script(PolicyScript& script, int64_t preferred, const std::vector<std::string>& views) const;
   // The posterior behind infer(), q(s | o) or q(s | o, h), for rows of a VecObs.
   DiagGaussian posterior(const VecObs& obs, int64_t preferred, const torch::Tensor& memory_h = {}) const;
   // The view row i of `obs` is inferred from (the rule above), int64 [N].

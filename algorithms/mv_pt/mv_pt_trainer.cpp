@@ -88,12 +88,6 @@ struct MvPtConfig {
   bool sample_latent() const { return policy_latent == PolicyLatent::kSample; }
 };
 
-std::vector<int64_t> view_dims(const std::vector<Space>& spaces) {
-  std::vector<int64_t> d;
-  for (const auto& s : spaces) d.push_back(s.flat_size());
-  return d;
-}
-
 // An episode with each view's frames cut to the leading `dims` entries (what
 // the agent observes of it); unchanged where they are the whole frame.
 Episode observed_part(Episode e, const std::vector<int64_t>& dims) {
@@ -124,7 +118,9 @@ class TrackedPolicy : public Policy {
   void to_script(PolicyScript& script) override {
     const LatentModel& model = tracker_.model();
     const int64_t preferred = tracker_.preferred();
-    script.representation = [&model, preferred](PolicyScript& s) { return model.to_script(s, preferred); };
+    script.representation = [&model, preferred](PolicyScript& s, const std::vector<std::string>& views) {
+      return model.to_script(s, preferred, views);
+    };
     inner_.to_script(script);
   }
 
@@ -139,7 +135,7 @@ class MvPtTrainer : public Trainer {
   MvPtTrainer(const MvPtConfig& c, const TrainerContext& ctx) : c_(c), ctx_(ctx), probe_(make_multi_view_env(ctx.env, ViewSchedule::all())) {
     const Space& actions = probe_->action_space();
     const std::vector<Space> observed = c.agent.observed_spaces(probe_->view_spaces());
-    observed_dims_ = view_dims(observed);
+    observed_dims_ = flat_sizes(observed);
     buffer_ = std::make_unique<EpisodeBuffer>(observed_dims_, actions.is_discrete(), actions.dim());
     model_ = std::make_unique<LatentModel>(c.model, observed, actions);
     train_tracker_ = std::make_unique<LatentTracker>(*model_, c.policy_view);
@@ -197,7 +193,7 @@ class MvPtTrainer : public Trainer {
       const auto t0 = clock::now();
       const uint64_t rank = group_ ? static_cast<uint64_t>(group_->rank()) : 0;
       const Space& actions = probe_->action_space();
-      const std::vector<int64_t> full_dims = view_dims(probe_->view_spaces());
+      const std::vector<int64_t> full_dims = flat_sizes(probe_->view_spaces());
       EpisodeBuffer full(full_dims, actions.is_discrete(), actions.dim());
       EpisodeBuffer& into = full_dims == observed_dims_ ? *buffer_ : full;
       random_steps_ = gather_random_rollouts(ctx_.env, c_.random_rollouts, c_.other_rollouts(), c_.policy_view,

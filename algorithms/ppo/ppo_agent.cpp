@@ -442,15 +442,14 @@ torch::Tensor PpoPolicy::act(const VecObs& obs, bool deterministic) {
 
 void PpoPolicy::to_script(PolicyScript& s) {
   const ObservationAdapter& adapter = agent_.adapter_;
+  std::vector<std::string> views;
+  for (size_t j = 0; j < s.view_spaces().size(); ++j) views.push_back("views[" + std::to_string(j) + "].reshape(n, -1).float()");
   std::string x;
   if (adapter.kind == ObservationAdapter::Kind::Custom) {
     if (!s.representation)
       throw std::invalid_argument("a PPO policy on a learned representation cannot be exported without it");
-    x = s.representation(s);
+    x = s.representation(s, views);
   } else {
-    std::vector<std::string> views;
-    for (size_t j = 0; j < adapter.view_dims.size(); ++j)
-      views.push_back("views[" + std::to_string(j) + "].reshape(n, -1).float()");
     x = s.adapted(adapter, views);
   }
   if (agent_.config_.normalize_observations) x = s.normalized("obs", *agent_.normalizer_, x);
