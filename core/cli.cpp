@@ -1,5 +1,6 @@
 #include "core/cli.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -114,22 +115,53 @@ void merge_into(json& base, const json& over) {
   }
 }
 
+json load_extending(const std::string& file, std::vector<std::string>& chain);
+
+// Resolves every "extends" in `node` (at JSON path `where` of `file`), the
+// deepest first: an object holding "extends" (a path relative to `file`, or
+// a list of them) becomes its bases merged in order with its own keys on top.
+void resolve_extends(json& node, const std::string& file, const std::string& where, std::vector<std::string>& chain) {
+  if (node.is_array()) {
+    for (size_t i = 0; i < node.size(); ++i) resolve_extends(node[i], file, where + "[" + std::to_string(i) + "]", chain);
+    return;
+  }
+  if (!node.is_object()) return;
+  for (auto it = node.begin(); it != node.end(); ++it)
+    if (it.key() != "extends") resolve_extends(it.value(), file, where.empty() ? it.key() : where + "." + it.key(), chain);
+  if (!node.contains("extends")) return;
+  const std::string key = where.empty() ? "extends" : where + ".extends";
+  const json& spec = node["extends"];
+  std::vector<std::string> bases;
+  if (spec.is_string()) bases.push_back(spec.get<std::string>());
+  if (spec.is_array())
+    for (const auto& b : spec)
+      if (b.is_string()) bases.push_back(b.get<std::string>());
+  const bool valid = !bases.empty() && (spec.is_string() || bases.size() == spec.size()) &&
+                     std::none_of(bases.begin(), bases.end(), [](const std::string& b) { return b.empty(); });
+  if (!valid)
+    throw ConfigError(file + ": " + key + ": expected the path of a config file (relative to this one) or a list of them");
+  json merged = json::object();
+  for (const auto& b : bases) {
+    const std::string base_path = (std::filesystem::path(file).parent_path() / b).string();
+    json base = load_extending(base_path, chain);
+    if (!base.is_object()) throw ConfigError(base_path + ": expected a JSON object at the top level (" + file + ": " + key + ")");
+    merge_into(merged, base);
+  }
+  node.erase("extends");
+  merge_into(merged, node);
+  node = std::move(merged);
+}
+
 json load_extending(const std::string& file, std::vector<std::string>& chain) {
   const std::string canonical = std::filesystem::weakly_canonical(file).string();
   for (const auto& f : chain)
     if (f == canonical) throw ConfigError(file + ": \"extends\" goes round in a circle back to this file");
+  // `chain` holds the files being read, outermost first: a file may serve as a base twice, not within itself.
   chain.push_back(canonical);
   json config = load_json_file(file);
-  if (!config.is_object() || !config.contains("extends")) return config;
-  if (!config["extends"].is_string() || config["extends"].get<std::string>().empty())
-    throw ConfigError(file + ": extends: expected the path of a config file (relative to this one)");
-  const std::filesystem::path base_path =
-      std::filesystem::path(file).parent_path() / config["extends"].get<std::string>();
-  json merged = load_extending(base_path.string(), chain);
-  if (!merged.is_object()) throw ConfigError(base_path.string() + ": expected a JSON object at the top level");
-  config.erase("extends");
-  merge_into(merged, config);
-  return merged;
+  resolve_extends(config, file, "", chain);
+  chain.pop_back();
+  return config;
 }
 
 }  // namespace

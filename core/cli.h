@@ -28,8 +28,10 @@ ExperimentArgs parse_experiment_args(int argc, char** argv, const std::string& u
 
 // A config file with its "extends" resolved: {"extends": "base.json", ...}
 // is base.json (a path relative to the file, itself possibly extending
-// another) with this file's keys on top, objects merged key by key and
-// anything else replaced; the result has no "extends".
+// another) with this object's keys on top, objects merged key by key and
+// anything else replaced. Any object of the file may extend (a section
+// `"ppo": {"extends": "parts/ppo.json", "lr": 0.001}`), and "extends" may
+// list several bases, merged in order; the result has no "extends".
 json load_config_file(const std::string& file);
 
 // The config file (extends resolved) with every --set applied (for --resume: the run's saved

@@ -140,7 +140,7 @@ void apply_env_flags(const Args& a, const std::string& env, json& options) {
 EnvConfig env_config(const Args& a) {
   json section;
   if (!a.env_config.empty()) {
-    section = load_json_file(a.env_config);
+    section = load_config_file(a.env_config);
     if (section.contains("env")) section = section["env"];
   } else {
     section = {{"name", a.env}, {"views", views_json(a.env, a.views)}};

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 
+#include "core/cli.h"
 #include "core/config.h"
 #include "envs/registry.h"
 #include "envs/vec_env.h"
@@ -202,6 +203,9 @@ class PyVecEnv {
 
 void bind_envs(py::module_& m) {
   m.def("env_names", &env_names, "The names mvrl.make() accepts.");
+  m.def("load_config", [](const std::string& file) { return load_config_file(file).dump(); },
+        "A config file with its \"extends\" resolved, as JSON text (raises ConfigError naming the file and key).",
+        py::arg("file"));
   m.def("derive_seed", [](uint64_t seed, uint64_t stream) { return derive_seed(seed, stream); },
         "The seed of stream `stream` under `seed` (VecEnv env i is reset with derive_seed(seed, i)).",
         py::arg("seed"), py::arg("stream"));

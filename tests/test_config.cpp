@@ -152,6 +152,35 @@ TEST_CASE("config: extends composes a config from a base file", "[config]") {
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/number.json"), "extends: expected the path");
 }
 
+TEST_CASE("config: a section extends a part file, several bases merge in order", "[config]") {
+  const std::string dir = mvrl_test::temp_dir("config_extends_sections");
+  std::filesystem::create_directories(dir + "/parts");
+  std::ofstream(dir + "/parts/ppo.json") << R"({"lr": 0.001, "clip": 0.2, "hidden": [64, 64]})";
+  std::ofstream(dir + "/parts/small.json") << R"({"extends": "ppo.json", "hidden": [16]})";
+  std::ofstream(dir + "/parts/env.json") << R"({"env": {"name": "cartpole"}, "seeds": [0]})";
+  std::ofstream(dir + "/parts/eval.json") << R"({"eval": {"episodes": 3}, "seeds": [1, 2]})";
+  // The same part serves three sections and a nested one; a later base wins over an earlier one.
+  std::ofstream(dir + "/c.json") << R"({"extends": ["parts/env.json", "parts/eval.json"], "name": "c",
+      "ppo": {"extends": "parts/ppo.json"}, "mv-mf": {"extends": "parts/ppo.json", "clip": 0.1},
+      "mv-pt": {"ppo": {"extends": "parts/small.json"}, "views": [{"extends": "parts/ppo.json"}]}})";
+  const json c = mvrl::load_config_file(dir + "/c.json");
+  REQUIRE(c == json::parse(R"({"env": {"name": "cartpole"}, "eval": {"episodes": 3}, "seeds": [1, 2], "name": "c",
+      "ppo": {"lr": 0.001, "clip": 0.2, "hidden": [64, 64]}, "mv-mf": {"lr": 0.001, "clip": 0.1, "hidden": [64, 64]},
+      "mv-pt": {"ppo": {"lr": 0.001, "clip": 0.2, "hidden": [16]},
+                "views": [{"lr": 0.001, "clip": 0.2, "hidden": [64, 64]}]}})"));
+  // Errors name the file and the JSON path of the bad "extends".
+  std::ofstream(dir + "/bad_list.json") << R"({"ppo": {"extends": ["parts/ppo.json", 4]}})";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/bad_list.json"), "bad_list.json: ppo.extends: expected the path");
+  std::ofstream(dir + "/empty_list.json") << R"({"ppo": {"extends": []}})";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/empty_list.json"), "ppo.extends: expected the path");
+  std::ofstream(dir + "/parts/array.json") << R"([1, 2])";
+  std::ofstream(dir + "/not_object.json") << R"({"eval": {"extends": "parts/array.json"}})";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/not_object.json"), "not_object.json: eval.extends)");
+  std::ofstream(dir + "/parts/self.json") << R"({"inner": {"extends": "self.json"}})";
+  std::ofstream(dir + "/cycle.json") << R"({"ppo": {"extends": "parts/self.json"}})";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/cycle.json"), "goes round in a circle");
+}
+
 TEST_CASE("config: a broken JSON file names the file", "[config]") {
   const std::string dir = mvrl_test::temp_dir("config");
   const std::string f = dir + "/bad.json";

@@ -18,6 +18,7 @@
 #include "algorithms/ppo/ppo_agent.h"
 #include "algorithms/trainer_support.h"
 #include "core/checkpoint.h"
+#include "core/cli.h"
 #include "core/config.h"
 #include "core/distributed.h"
 #include "core/scalars.h"
@@ -441,7 +442,7 @@ TEST_CASE("distributed: a 2-rank MV-PT run counts both ranks' steps and resumes 
 TEST_CASE("distributed: a 2-rank MV-PT run with DDPG+HER counts both ranks' steps and keeps one model",
           "[distributed][experiment][mv_pt]") {
   const std::string dir = mvrl_test::temp_dir("mvpt_ddpg_dp");
-  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/parking_mvpt.json");
+  json c = load_config_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/parking_mvpt.json");
   c["seeds"] = {0};
   c["total_interactions"] = 600;
   c["checkpoint_every"] = 200;
@@ -543,7 +544,7 @@ TEST_CASE("distributed: mvrl_model_based refuses WORLD_SIZE > 1 for the methods 
 TEST_CASE("distributed: a 2-rank MV-MB run counts both ranks' episodes, and rank 0 alone tests and writes it up",
           "[distributed][experiment]") {
   const std::string dir = mvrl_test::temp_dir("mvmb_dp");
-  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/table1_quick.json");
+  json c = load_config_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/table1_quick.json");
   c["methods"] = {"mv-mb"};
   c["max_interactions"] = 120;
   c["eval"] = {{"every", 40}, {"episodes", 1}, {"views", {0}}};

@@ -24,6 +24,7 @@
 #include "algorithms/model_based/model_based_experiment.h"
 #include "algorithms/multi_view_model/pong_model.h"
 #include "algorithms/policy_learning.h"
+#include "core/cli.h"
 #include "core/config.h"
 #include "envs/pong/collect.h"
 #include "core/resume.h"
@@ -313,7 +314,7 @@ TEST_CASE("hostile inputs: mutated configs through --check exit cleanly with one
   int trials = 0, accepted = 0, config_errors = 0, path_named = 0;
   std::vector<std::string> bad;
   for (const auto& [name, count] : bases) {
-    const json base = mvrl::load_json_file(configs_dir() + "/" + name);
+    const json base = mvrl::load_config_file(configs_dir() + "/" + name);
     const std::string exe = executable_for(name);
     for (int t = 0; t < count; ++t, ++trials) {
       std::string what, text;

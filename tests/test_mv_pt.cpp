@@ -12,6 +12,7 @@
 #include "algorithms/mv_pt/latent_model.h"
 #include "algorithms/mv_pt/random_rollouts.h"
 #include "algorithms/trainer.h"
+#include "core/cli.h"
 #include "core/scalars.h"
 #include "envs/registry.h"
 #include "run_compare.h"
@@ -397,7 +398,7 @@ TEST_CASE("mv-mb: imagined rollouts feed back the means or sample as in the pape
 TEST_CASE("mv-pt: a run stopped by a signal mid-way and resumed equals an uninterrupted one, row for row",
           "[mv_pt][experiment]") {
   const std::string dir = mvrl_test::temp_dir("mvpt_resume");
-  json c = load_json_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/cartpole_mvpt.json");
+  json c = load_config_file(std::string(MVRL_SOURCE_DIR) + "/experiments/configs/cartpole_mvpt.json");
   c["seeds"] = {0};
   c["total_interactions"] = 4096;
   c["checkpoint_every"] = 256;

@@ -22,9 +22,15 @@ from . import _mvrl
 from ._mvrl import ConfigError, derive_seed, env_names
 from .spaces import Box, Dict, Discrete, Space, batched, from_dict
 
-__all__ = ["make", "make_vec", "load_policy", "Env", "VecEnv", "Policy", "ConfigError", "env_names", "derive_seed",
-           "Box", "Discrete", "Dict", "Space"]
+__all__ = ["make", "make_vec", "load_policy", "load_config", "Env", "VecEnv", "Policy", "ConfigError", "env_names",
+           "derive_seed", "Box", "Discrete", "Dict", "Space"]
 __version__ = "0.1.0"
+
+
+def load_config(file):
+    """A config file as a dict, its "extends" resolved as the executables resolve
+    them (bases relative to the file holding them; see docs/getting-started.md)."""
+    return json.loads(_mvrl.load_config(os.fspath(file)))
 
 
 def env_section(name=None, *, views=None, schedule=None, options=None, config=None):
@@ -37,8 +43,7 @@ def env_section(name=None, *, views=None, schedule=None, options=None, config=No
     section = {}
     if config is not None:
         if isinstance(config, (str, os.PathLike)):
-            with open(config) as f:
-                config = json.load(f)
+            config = load_config(config)
         if not isinstance(config, dict):
             raise TypeError(f"config: expected a dict or a JSON file's path, got {type(config).__name__}")
         section = dict(config.get("env", config))

@@ -1,5 +1,6 @@
 """mvrl.make: the same env as C++, Gymnasium's shape, errors as exceptions."""
 import csv
+import json
 import os
 import subprocess
 import tempfile
@@ -125,6 +126,18 @@ class Spaces(unittest.TestCase):
                                             "hopper_mvpt.json"))
         self.assertEqual(env.view_names, ["original", "noisy"])
         self.assertEqual(env.config["views"][1]["noise_std"], 0.1)
+
+    def test_load_config_resolves_extends(self):
+        # The quickstart's three PPO sections come from one part file.
+        c = mvrl.load_config(os.path.join(os.path.dirname(__file__), "..", "..", "experiments", "configs",
+                                          "quickstart.json"))
+        self.assertNotIn("extends", json.dumps(c))
+        self.assertEqual(c["ppo"], c["mv-mf"])
+        self.assertEqual(c["ppo"], c["mv-pt"]["ppo"])
+        self.assertEqual(c["ppo"]["horizon"], 512)
+        self.assertEqual(c["env"]["views"][1]["type"], "paper_noisy")
+        with self.assertRaisesRegex(ValueError, "nowhere.json"):
+            mvrl.load_config("nowhere.json")
 
 
 class Errors(unittest.TestCase):
