@@ -2,6 +2,7 @@ add_library(mvrl_models STATIC
   actor_critic.cpp
   conv_vae.cpp
   distributions.cpp
+  fused_lstm.cpp
   gp/gp.cpp
   heads.cpp
   latent_memory.cpp

@@ -1,5 +1,7 @@
 #include "models/latent_memory.h"
 
+#include "models/fused_lstm.h"
+
 namespace mvrl {
 
 LatentMemoryImpl::LatentMemoryImpl(LatentMemoryOptions o) : options(o) { reset(); }
@@ -46,9 +48,19 @@ DiagGaussian LatentMemoryImpl::forward_sequence(const torch::Tensor& z, const to
   if (!state.defined()) state = initial_state(z.size(0), z.device());
   TORCH_CHECK(state.h.dim() == 2 && state.h.size(0) == z.size(0) && state.h.size(1) == options.hidden(),
               "LatentMemory: expected state [", z.size(0), ", ", options.hidden(), "], got ", state.h.sizes());
-  // torch's LSTM wants its state as [layers, B, hidden].
-  auto [out, hc] = lstm->forward(input, std::make_tuple(state.h.unsqueeze(0), state.c.unsqueeze(0)));
-  state = {std::get<0>(hc).squeeze(0), std::get<1>(hc).squeeze(0)};
+  torch::Tensor out;
+  if (options.fused_training() && torch::GradMode::is_enabled() && input.device().is_cpu() &&
+      input.scalar_type() == torch::kFloat32) {
+    const std::vector<torch::Tensor> w = lstm->all_weights();  // w_ih, w_hh, b_ih, b_hh
+    auto [y, h, c] = fused_lstm(input, state.h, state.c, w[0], w[1], w[2], w[3]);
+    out = y;
+    state = {h, c};
+  } else {
+    // torch's LSTM wants its state as [layers, B, hidden].
+    auto [y, hc] = lstm->forward(input, std::make_tuple(state.h.unsqueeze(0), state.c.unsqueeze(0)));
+    out = y;
+    state = {std::get<0>(hc).squeeze(0), std::get<1>(hc).squeeze(0)};
+  }
   DiagGaussian p = head(out);
   if (!options.residual()) return p;
   return DiagGaussian(p.mean + z, p.log_std);

@@ -22,6 +22,12 @@ struct LatentMemoryOptions {
   // the dynamics costs nothing to learn from a few hundred transitions.
   // Off: the head gives the mean itself.
   TORCH_ARG(bool, residual) = false;
+  // Where gradients are recorded on the CPU, the LSTM runs as fused_lstm
+  // (models/fused_lstm.h: the same maths, forward and backward 1.3x (one
+  // step) to 1.8x (8 steps) faster at the model's sizes, equal to float rounding); inference
+  // (the planners, the policies' latent tracking, the exported scripts'
+  // reference) stays on torch's LSTM either way.
+  TORCH_ARG(bool, fused_training) = true;
 };
 
 // LSTM state, each [B, hidden]; undefined tensors mean "zeros".

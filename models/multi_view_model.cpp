@@ -20,7 +20,8 @@ void MultiViewModelImpl::reset() {
   memory = register_module("memory", LatentMemory(LatentMemoryOptions(options.latent_dim(), options.action_dim(),
                                                                       options.discrete())
                                                       .hidden(options.memory_hidden())
-                                                      .residual(options.memory_residual())));
+                                                      .residual(options.memory_residual())
+                                                      .fused_training(options.fused_memory())));
   if (options.filtering_posterior()) {
     const int64_t k = options.latent_dim();
     filter = register_module(

@@ -38,6 +38,7 @@ struct MultiViewModelOptions {
   TORCH_ARG(int64_t, latent_dim) = 32;     // K
   TORCH_ARG(int64_t, memory_hidden) = 32;  // LSTM units
   TORCH_ARG(bool, memory_residual) = false; // LatentMemoryOptions::residual
+  TORCH_ARG(bool, fused_memory) = true;     // LatentMemoryOptions::fused_training
   // The paper's q(s_t | H_t): each view's q(s_t | o_t) corrected by the
   // memory's hidden state (one filter shared by every view, so the latent
   // stays common). Off: q(s_t | o_t) alone.

@@ -4,6 +4,8 @@
 #include "core/op_profile.h"
 #include "models/actor_critic.h"
 #include "models/distributions.h"
+#include "models/fused_lstm.h"
+#include "models/latent_memory.h"
 #include "models/mlp.h"
 #include "models/normalizer.h"
 #include "test_helpers.h"
@@ -79,6 +81,70 @@ TEST_CASE("models: a recurrent sequence equals stepping with resets", "[models]"
     st = st.reset_where(starts[t]);
     auto [d, v] = ac->forward(obs[t], &st);
     REQUIRE(torch::allclose(v, seq_v.slice(0, t * 2, t * 2 + 2), 1e-5, 1e-6));
+  }
+}
+
+TEST_CASE("models: the fused LSTM equals torch's LSTM, forward and gradients, to float rounding", "[models]") {
+  torch::manual_seed(3);
+  const int64_t b = 5, in = 7, hidden = 6;
+  torch::nn::LSTM lstm(torch::nn::LSTMOptions(in, hidden).batch_first(true));
+  const std::vector<torch::Tensor> w = lstm->all_weights();
+  for (int64_t t_len : {1, 4}) {
+    const torch::Tensor x = torch::randn({b, t_len, in}, torch::requires_grad());
+    const torch::Tensor h0 = torch::randn({b, hidden}, torch::requires_grad());
+    const torch::Tensor c0 = torch::randn({b, hidden}, torch::requires_grad());
+    // Weighted sums of all three outputs, so every gradient path is exercised.
+    const torch::Tensor wy = torch::randn({b, t_len, hidden}), wh = torch::randn({b, hidden}), wc = torch::randn({b, hidden});
+    const std::vector<torch::Tensor> inputs{x, h0, c0, w[0], w[1], w[2], w[3]};
+    auto [y_ref, hc] = lstm->forward(x, std::make_tuple(h0.unsqueeze(0), c0.unsqueeze(0)));
+    const torch::Tensor h_ref = std::get<0>(hc).squeeze(0), c_ref = std::get<1>(hc).squeeze(0);
+    const auto g_ref = torch::autograd::grad({(y_ref * wy).sum() + (h_ref * wh).sum() + (c_ref * wc).sum()}, inputs);
+    auto [y, h, c] = fused_lstm(x, h0, c0, w[0], w[1], w[2], w[3]);
+    const auto g = torch::autograd::grad({(y * wy).sum() + (h * wh).sum() + (c * wc).sum()}, inputs);
+    INFO("T = " << t_len);
+    CHECK(torch::allclose(y, y_ref, 1e-5, 1e-6));
+    CHECK(torch::allclose(h, h_ref, 1e-5, 1e-6));
+    CHECK(torch::allclose(c, c_ref, 1e-5, 1e-6));
+    for (size_t i = 0; i < inputs.size(); ++i) {
+      INFO("gradient of input " << i);
+      CHECK(torch::allclose(g[i], g_ref[i], 1e-4, 1e-5));
+    }
+    // Only the outputs used (the states' gradients undefined), as the multi-view model's L_p uses it.
+    auto [y2, h2, c2] = fused_lstm(x, h0, c0, w[0], w[1], w[2], w[3]);
+    (void)h2;
+    (void)c2;
+    auto [y2_ref, hc2] = lstm->forward(x, std::make_tuple(h0.unsqueeze(0), c0.unsqueeze(0)));
+    (void)hc2;
+    CHECK(torch::allclose(torch::autograd::grad({(y2 * wy).sum()}, {w[1]})[0],
+                          torch::autograd::grad({(y2_ref * wy).sum()}, {w[1]})[0], 1e-4, 1e-5));
+  }
+  REQUIRE_THROWS_WITH(fused_lstm(torch::randn({b, 2, in}, torch::kFloat64), torch::zeros({b, hidden}),
+                                 torch::zeros({b, hidden}), w[0], w[1], w[2], w[3]),
+                      Catch::Contains("CPU float32 only"));
+}
+
+TEST_CASE("models: the latent memory trains through the fused LSTM and infers through torch's", "[models]") {
+  torch::manual_seed(4);
+  LatentMemory fused(LatentMemoryOptions(3, 2, true).hidden(8));
+  LatentMemory plain(LatentMemoryOptions(3, 2, true).hidden(8).fused_training(false));
+  torch::NoGradGuard no_grad_copy;
+  for (size_t i = 0; i < fused->parameters().size(); ++i) plain->parameters()[i].copy_(fused->parameters()[i]);
+  const torch::Tensor z = torch::randn({4, 5, 3});
+  const torch::Tensor a = torch::randint(0, 2, {4, 5}, torch::kInt64);
+  // No gradients recorded: both run torch's LSTM, so they agree to the bit.
+  MemoryState s1, s2;
+  CHECK(torch::equal(fused->forward_sequence(z, a, s1).mean, plain->forward_sequence(z, a, s2).mean));
+  torch::AutoGradMode grad(true);
+  MemoryState t1, t2;
+  const DiagGaussian p1 = fused->forward_sequence(z, a, t1), p2 = plain->forward_sequence(z, a, t2);
+  CHECK(torch::allclose(p1.mean, p2.mean, 1e-5, 1e-6));
+  CHECK(torch::allclose(t1.c, t2.c, 1e-5, 1e-6));
+  (p1.mean.sum() + p1.log_std.sum()).backward();
+  (p2.mean.sum() + p2.log_std.sum()).backward();
+  for (const auto& item : fused->named_parameters()) {
+    INFO(item.key());
+    REQUIRE(item.value().grad().defined());
+    CHECK(torch::allclose(item.value().grad(), plain->named_parameters()[item.key()].grad(), 1e-4, 1e-5));
   }
 }
 

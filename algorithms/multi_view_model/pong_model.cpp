@@ -60,6 +60,7 @@ struct Config {
   int64_t iterations = 0;
   int64_t latent_dim = 32, memory_hidden = 32;
   bool center_inputs = true;  // each ConvVAE's encoder sees frame - the view's mean pixel
+  bool fused_memory = true;   // MultiViewModelOptions::fused_memory
   MultiViewLearnerOptions learner;
   EvalConfig eval;
   int64_t checkpoint_every = 0;
@@ -102,6 +103,7 @@ Config read_config(const json& config) {
   x.latent_dim = model.integer("latent_dim", 32, Range::closed(1, 4096));
   x.memory_hidden = model.integer("memory_hidden", 32, Range::closed(1, 65536));
   x.center_inputs = model.boolean("center_inputs", true);
+  x.fused_memory = model.boolean("fused_memory", x.fused_memory);
   model.finish();
   auto learner = c.object_or_empty("learner");
   x.learner = read_learner_options(learner);
@@ -184,7 +186,8 @@ MultiViewModel make_model(const Config& x, int64_t views, int64_t num_actions, c
   MultiViewModel m(MultiViewModelOptions(std::vector<ViewSpec>(static_cast<size_t>(views), ViewSpec::image_view(1)),
                                          num_actions, /*discrete=*/true)
                        .latent_dim(x.latent_dim)
-                       .memory_hidden(x.memory_hidden));
+                       .memory_hidden(x.memory_hidden)
+                       .fused_memory(x.fused_memory));
   m->to(runtime_device());
   if (x.center_inputs) center_inputs(m, loader, x);
   return m;

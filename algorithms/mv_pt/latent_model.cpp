@@ -25,6 +25,7 @@ LatentModelOptions read_latent_model_options(ConfigReader& c) {
                            : LatentModelOptions::AlignmentFrames::kCorresponding;
   o.filtering_posterior = c.boolean("filtering_posterior", o.filtering_posterior);
   o.memory_residual = c.boolean("memory_residual", o.memory_residual);
+  o.fused_memory = c.boolean("fused_memory", o.fused_memory);
   auto l = c.object_or_empty("learner");
   o.learner = read_learner_options(l);
   l.finish();
@@ -46,7 +47,8 @@ LatentModel::LatentModel(const LatentModelOptions& options, const std::vector<Sp
                               .latent_dim(options.latent_dim)
                               .memory_hidden(options.memory_hidden)
                               .filtering_posterior(options.filtering_posterior)
-                              .memory_residual(options.memory_residual));
+                              .memory_residual(options.memory_residual)
+                              .fused_memory(options.fused_memory));
   learner_ = std::make_unique<MultiViewLearner>(model_, options.learner);
   for (int64_t v = 1; v < num_views(); ++v)
     for (const auto& p : model_->view_module(v)->parameters()) correspondence_params_.push_back(p);

@@ -39,6 +39,9 @@ struct LatentModelOptions {
   // The memory predicts s_{t+1} - s_t (LatentMemoryOptions::residual); not
   // in the paper, which leaves the memory's parametrisation open.
   bool memory_residual = false;
+  // Training runs the memory's LSTM as models/fused_lstm.h (the same maths,
+  // faster; equal to torch's LSTM to float rounding); false: torch's LSTM.
+  bool fused_memory = true;
   // The learner's "learner" subsection; windows of `length` transitions,
   // so episodes shorter than that train nothing.
   MultiViewLearnerOptions learner;
