@@ -39,9 +39,10 @@ EpisodeVideo record_episode(Policy& policy, const EnvConfig& env, const ViewSche
                             const EpisodeVideoOptions& options, bool deterministic) {
   if (!options.video_file.empty() && !ends_with(options.video_file, ".avi") && !ends_with(options.video_file, ".mp4"))
     throw std::invalid_argument("video: " + options.video_file + " must end in .avi or .mp4");
-  // Env 0 of evaluate()'s VecEnv, stepped directly so the last frame shows the end.
+  // Env `env_index` of evaluate()'s VecEnv, stepped directly so the last frame shows the end.
+  if (options.env_index < 0) throw std::invalid_argument("video: env_index must be >= 0");
   std::unique_ptr<MultiViewEnv> e = make_multi_view_env(env, schedule);
-  MultiViewObs obs = e->reset(derive_seed(seed, 0));
+  MultiViewObs obs = e->reset(derive_seed(seed, static_cast<uint64_t>(options.env_index)));
   torch::NoGradGuard no_grad;
   policy.episode_start(torch::ones({1}, torch::kBool));
 

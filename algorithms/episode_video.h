@@ -17,6 +17,7 @@ struct EpisodeVideoOptions {
   int64_t png_step = -1;   // the step drawn to png_file; -1 = the middle of the episode
   double fps = 30.0;
   std::string caption;     // first part of every frame's caption ("ppo, view noisy")
+  int64_t env_index = 0;   // which of evaluate()'s envs: its first episode is recorded
 };
 
 struct EpisodeVideo {
@@ -24,8 +25,8 @@ struct EpisodeVideo {
   int64_t length = 0;
 };
 
-// Runs one episode of `policy` in `env` under `schedule`: evaluate()'s
-// first test episode with the same `seed` (its env 0), and draws a frame
+// Runs one episode of `policy` in `env` under `schedule`: the first test
+// episode of evaluate()'s env `options.env_index` with the same `seed`, and draws a frame
 // before every step and after the last. Throws std::invalid_argument when
 // the env cannot render or the video cannot be written.
 EpisodeVideo record_episode(Policy& policy, const EnvConfig& env, const ViewSchedule& schedule, uint64_t seed,

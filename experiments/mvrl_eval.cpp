@@ -2,14 +2,17 @@
 //
 //   mvrl_eval RUN_DIR [--method M] [--seed S] [--view V] [--episodes N] [--failure P]
 //             [--checkpoint FILE] [--video FILE.avi|.mp4] [--frame FILE.png [--frame-step K]]
-//             [--threads T] [--json FILE]
+//             [--record-env E] [--threads T] [--json FILE]
 //
 // Loads the run's final checkpoint (or FILE) and runs its test protocol:
 // per view, N episodes (default: the run's eval.episodes) on the run's test
 // envs and seeds, so without --failure the returns are the run's own final
 // test returns. --failure P: the tested view's sensor fails with probability
 // P per step. --video / --frame: the first test episode of the view (of the
-// first view when none is named) drawn with render() and the image views.
+// first view when none is named) drawn with render() and the image views;
+// --record-env E: the first episode of test env E instead (E below the
+// run's eval.num_envs, so it is one of the test episodes above).
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -29,10 +32,11 @@ namespace {
 const char* kUsage =
     "usage: mvrl_eval RUN_DIR [--method M] [--seed S] [--view NAME|INDEX] [--episodes N] [--failure P]\n"
     "                 [--checkpoint FILE] [--video FILE.avi|FILE.mp4] [--frame FILE.png [--frame-step K]]\n"
-    "                 [--threads T] [--json FILE]\n"
+    "                 [--record-env E] [--threads T] [--json FILE]\n"
     "Test episodes of a trained mvrl_policy_learning run (the final checkpoint unless --checkpoint),\n"
     "with the run's test envs and seeds; prints the return per view. RUN_DIR is the experiment's\n"
-    "run directory (--method/--seed pick one of its runs) or one METHOD/seed_S directory.\n";
+    "run directory (--method/--seed pick one of its runs) or one METHOD/seed_S directory.\n"
+    "--video/--frame draw the first episode of test env 0, or of test env E with --record-env E.\n";
 
 struct Args {
   std::string run_dir, method, view, checkpoint, video, frame, json_file;
@@ -40,6 +44,7 @@ struct Args {
   int episodes = 0;  // 0: the run's eval.episodes
   double failure = 0.0;
   int64_t frame_step = -1;
+  int64_t record_env = -1;  // -1: test env 0
   int threads = 1;
 };
 
@@ -63,6 +68,7 @@ Args parse(int argc, char** argv) {
     else if (f == "--video") a.video = value();
     else if (f == "--frame") a.frame = value();
     else if (f == "--frame-step") a.frame_step = parse_int_flag(f, value(), 0, INT64_MAX);
+    else if (f == "--record-env") a.record_env = parse_int_flag(f, value(), 0, INT64_MAX);
     else if (f == "--threads") a.threads = static_cast<int>(parse_int_flag(f, value(), 1, 256));
     else if (f == "--json") a.json_file = value();
     else if (!f.empty() && f[0] == '-') throw std::invalid_argument("unknown option " + f + " (see --help)");
@@ -71,6 +77,8 @@ Args parse(int argc, char** argv) {
   }
   if (a.run_dir.empty()) throw std::invalid_argument("missing RUN_DIR (see --help)");
   if (a.frame_step >= 0 && a.frame.empty()) throw std::invalid_argument("--frame-step needs --frame FILE.png");
+  if (a.record_env >= 0 && a.frame.empty() && a.video.empty())
+    throw std::invalid_argument("--record-env needs --video FILE or --frame FILE.png");
   return a;
 }
 
@@ -83,6 +91,10 @@ int body(int argc, char** argv) {
   const int episodes = a.episodes > 0 ? a.episodes : eval.value("episodes", 10);
   const int num_envs = eval.value("num_envs", 5);  // the defaults of policy_learning_run.cpp
   const bool deterministic = eval.value("deterministic", true);
+  if (a.record_env >= num_envs)
+    throw std::invalid_argument("--record-env " + std::to_string(a.record_env) + ": the run tests on " +
+                                std::to_string(num_envs) + " envs (eval.num_envs), so E must be below " +
+                                std::to_string(num_envs));
   std::vector<int> views;
   if (!a.view.empty()) views.push_back(view_index(a.view, names, "--view"));
   else
@@ -125,13 +137,17 @@ int body(int argc, char** argv) {
     o.png_file = a.frame;
     o.png_step = a.frame_step;
     o.caption = run.method + ", view " + names[static_cast<size_t>(v)];
+    const int64_t env_index = std::max<int64_t>(a.record_env, 0);
+    o.env_index = env_index;
     const EpisodeVideo e = record_episode(run.trainer->policy_for_view(v), run.env, schedule,
                                           derive_seed(run.seed, RngStream::kEvalEnvs, static_cast<uint64_t>(v)), o,
                                           deterministic);
-    std::printf("recorded the first test episode in view %s: return %.2f over %lld steps%s%s%s%s\n",
-                names[static_cast<size_t>(v)].c_str(), e.ret, static_cast<long long>(e.length),
+    std::printf("recorded the first episode of test env %lld in view %s: return %.2f over %lld steps%s%s%s%s\n",
+                static_cast<long long>(env_index), names[static_cast<size_t>(v)].c_str(), e.ret,
+                static_cast<long long>(e.length),
                 a.video.empty() ? "" : ", video ", a.video.c_str(), a.frame.empty() ? "" : ", frame ", a.frame.c_str());
-    out["recorded"] = {{"view", names[static_cast<size_t>(v)]}, {"return", e.ret}, {"length", e.length}};
+    out["recorded"] = {
+        {"view", names[static_cast<size_t>(v)]}, {"env", env_index}, {"return", e.ret}, {"length", e.length}};
   }
   if (!a.json_file.empty()) {
     std::ofstream f(a.json_file);

@@ -635,13 +635,23 @@ TEST_CASE("mvrl_eval: a trained run's test returns are its final evaluation's, a
   CHECK(b["views"]["original"]["mean_return"].get<double>() ==
         Approx(summary["final_eval_return"]["original"].get<double>()).margin(1e-9));
   CHECK(b["views"]["noisy"]["returns"] == eval["views"]["noisy"]["returns"]);
+  // The recorded episode is test episode 0 (env 0's first), or env E's first with --record-env E.
+  CHECK(eval["recorded"]["return"].get<double>() == Approx(eval["views"]["noisy"]["returns"][0].get<double>()));
+  const ChildResult third = run_child({bin("mvrl_eval"), run, "--json", dir + "/third.json", "--frame",
+                                       dir + "/third.png", "--view", "noisy", "--record-env", "2"},
+                                      120);
+  REQUIRE(third.status == 0);
+  const json t = json::parse(read_file(dir + "/third.json"));
+  CHECK(t["recorded"]["env"] == 2);
+  CHECK(t["recorded"]["return"].get<double>() == Approx(eval["views"]["noisy"]["returns"][2].get<double>()));
 
   // Bad input: one line, exit 1 or 2, never a crash.
   Tally tally;
   for (const std::vector<std::string>& c : std::vector<std::vector<std::string>>{
            {}, {"--bogus"}, {dir + "/nowhere"}, {run, "--view", "sideways"}, {run, "--failure", "2"},
            {run, "--video", dir + "/episode.gif"}, {run, "--method", "dqn"}, {run, "--seed", "9"},
-           {run, "--checkpoint", dir + "/eval.json"}, {run, "--frame-step", "3"}, {run, "--episodes", "0"}}) {
+           {run, "--checkpoint", dir + "/eval.json"}, {run, "--frame-step", "3"}, {run, "--episodes", "0"},
+           {run, "--record-env", "1"}, {run, "--frame", dir + "/x.png", "--record-env", "5"}}) {
     std::vector<std::string> argv{bin("mvrl_eval")};
     argv.insert(argv.end(), c.begin(), c.end());
     std::string what = "mvrl_eval";
