@@ -1,5 +1,6 @@
 #include "algorithms/flat_adam.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace mvrl {
@@ -21,11 +22,23 @@ FlatAdam::FlatAdam(std::vector<torch::Tensor> parameters, FlatAdamOptions option
   rebind();
 }
 
+void FlatAdam::zero_grad() {
+  grad_.zero_();
+  float* base = grad_.data_ptr<float>();
+  for (size_t i = 0; i < params_.size(); ++i) {
+    torch::Tensor& p = params_[i];
+    if (!p.grad().defined() || p.grad().data_ptr<float>() != base + offsets_[i])
+      p.mutable_grad() = grad_.narrow(0, offsets_[i], p.numel()).view(p.sizes());
+  }
+}
+
 void FlatAdam::rebind() {
   torch::NoGradGuard no_grad;
   int64_t off = 0;
+  offsets_.clear();
   for (auto& p : params_) {
     const int64_t n = p.numel();
+    offsets_.push_back(off);
     flat_.narrow(0, off, n).copy_(p.detach().reshape({-1}));
     // The parameter keeps its identity (autograd, module registration); only
     // its storage moves. With a gradient already defined, backward
@@ -77,6 +90,23 @@ void FlatAdam::load(CheckpointReader& ckpt, const std::string& name) {
   exp_avg_sq_.copy_(v);
   step_ = ckpt.counter(name + ".step");
   options_.lr = ckpt.json_value(name + ".lr").get<double>();
+}
+
+void FlatAdam::load_torch_adam_state(torch::optim::Adam& adam) {
+  torch::NoGradGuard no_grad;
+  exp_avg_.zero_();
+  exp_avg_sq_.zero_();
+  step_ = 0;
+  auto& states = adam.state();
+  for (size_t i = 0; i < params_.size(); ++i) {
+    const auto it = states.find(c10::guts::to_string(params_[i].unsafeGetTensorImpl()));
+    if (it == states.end()) continue;
+    const auto& s = static_cast<const torch::optim::AdamParamState&>(*it->second);
+    const int64_t n = params_[i].numel();
+    exp_avg_.narrow(0, offsets_[i], n).copy_(s.exp_avg().reshape({-1}));
+    exp_avg_sq_.narrow(0, offsets_[i], n).copy_(s.exp_avg_sq().reshape({-1}));
+    step_ = std::max(step_, s.step());
+  }
 }
 
 }  // namespace mvrl

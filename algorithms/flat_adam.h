@@ -29,7 +29,10 @@ class FlatAdam {
   // and gradients become views into this optimiser's flat buffers.
   FlatAdam(std::vector<torch::Tensor> parameters, FlatAdamOptions options);
 
-  void zero_grad() { grad_.zero_(); }
+  // Zeroes the gradient buffer, and re-points a parameter's gradient into it
+  // where something else reset or replaced it (a torch optimiser's
+  // zero_grad over the same parameters).
+  void zero_grad();
   // Global L2 norm of the gradient; scales it down to max_norm when above (max_norm > 0).
   double clip_grad_norm(double max_norm);
   void clip_grad_value(double max_value) { grad_.clamp_(-max_value, max_value); }
@@ -52,9 +55,14 @@ class FlatAdam {
   void save(CheckpointWriter& ckpt, const std::string& name) const;
   // Call after the module's parameters were loaded.
   void load(CheckpointReader& ckpt, const std::string& name);
+  // The moments and step count of a torch::optim::Adam over the same
+  // parameters (a checkpoint written before this optimiser replaced it);
+  // a parameter it never stepped starts at zero. Call after rebind().
+  void load_torch_adam_state(torch::optim::Adam& adam);
 
  private:
   std::vector<torch::Tensor> params_;
+  std::vector<int64_t> offsets_;  // params_[i] is flat_[offsets_[i] : offsets_[i] + numel]
   FlatAdamOptions options_;
   torch::Tensor flat_, grad_, exp_avg_, exp_avg_sq_;
   int64_t step_ = 0;

@@ -35,8 +35,7 @@ void clear_gradients(torch::optim::Optimizer& optimizer) {
 // buffer. A rank whose loss is not finite contributes NaN, so every rank
 // sees a non-finite norm and all stop at the same step (the decision is
 // agreed without a second collective).
-void average_gradients(FlatAdam& optimizer, bool finite_loss) {
-  DataParallelGroup* group = optimizer.data_parallel();
+void average_gradients(FlatAdam& optimizer, bool finite_loss, DataParallelGroup* group) {
   if (group == nullptr) return;
   if (!finite_loss) optimizer.flat_gradient().fill_(std::numeric_limits<float>::quiet_NaN());
   group->all_reduce_mean(optimizer.flat_gradient(), "the gradient");
@@ -51,7 +50,7 @@ double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientCli
   } else {
     const bool finite = std::isfinite(loss.item<double>());
     if (finite) loss.backward();
-    average_gradients(optimizer, finite);
+    average_gradients(optimizer, finite, optimizer.data_parallel());
   }
   if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
   const double norm = check_finite_norm(optimizer.clip_grad_norm(clip.max_norm));
@@ -61,7 +60,7 @@ double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientCli
 
 double gradient_step(FlatAdam& optimizer, double loss, GradientClip clip) {
   if (optimizer.data_parallel() == nullptr) check_finite(loss);
-  else average_gradients(optimizer, std::isfinite(loss));
+  else average_gradients(optimizer, std::isfinite(loss), optimizer.data_parallel());
   if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
   const double norm = check_finite_norm(optimizer.clip_grad_norm(clip.max_norm));
   optimizer.step();
@@ -136,6 +135,27 @@ std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const
   backward(loss, sets, group);
   std::vector<double> norms;
   for (const auto& part : parts) norms.push_back(check_finite_norm(clip_gradients(part.parameters, part.clip)));
+  for (const auto& part : parts) part.optimizer->step();
+  return norms;
+}
+
+std::vector<double> gradient_step(const std::vector<FlatAdamPart>& parts, const torch::Tensor& loss,
+                                  DataParallelGroup* group) {
+  for (const auto& part : parts) part.optimizer->zero_grad();
+  if (group == nullptr) {
+    check_finite(loss);
+    loss.backward();
+  } else {
+    // A rank whose loss is not finite sends NaN gradients, so every rank sees a non-finite norm and stops.
+    const bool finite = std::isfinite(loss.item<double>());
+    if (finite) loss.backward();
+    for (const auto& part : parts) average_gradients(*part.optimizer, finite, group);
+  }
+  std::vector<double> norms;
+  for (const auto& part : parts) {
+    if (part.clip.max_value > 0) part.optimizer->clip_grad_value(part.clip.max_value);
+    norms.push_back(check_finite_norm(part.optimizer->clip_grad_norm(part.clip.max_norm)));
+  }
   for (const auto& part : parts) part.optimizer->step();
   return norms;
 }

@@ -47,4 +47,13 @@ struct OptimizerPart {
 std::vector<double> gradient_step(const std::vector<OptimizerPart>& parts, const torch::Tensor& loss,
                                   DataParallelGroup* group = nullptr);
 
+// The same with flat-buffer Adams; `group`: each part's flat gradient is
+// averaged over the ranks (one all-reduce per part) before clipping.
+struct FlatAdamPart {
+  FlatAdam* optimizer = nullptr;
+  GradientClip clip;
+};
+std::vector<double> gradient_step(const std::vector<FlatAdamPart>& parts, const torch::Tensor& loss,
+                                  DataParallelGroup* group = nullptr);
+
 }  // namespace mvrl

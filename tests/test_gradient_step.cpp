@@ -77,3 +77,45 @@ TEST_CASE("gradient_step: flat Adam state round trips through a checkpoint", "[g
   gradient_step(fb, b->forward(x).pow(2).sum(), GradientClip{});
   for (size_t i = 0; i < a->parameters().size(); ++i) REQUIRE(torch::allclose(a->parameters()[i], b->parameters()[i]));
 }
+
+TEST_CASE("gradient_step: flat Adam takes over a torch Adam's moments, and finds gradients a torch optimiser reset",
+          "[gradient_step]") {
+  // A checkpoint of torch's Adam (the multi-view learner's before the flat
+  // ones) continues as the flat Adam: the next steps are torch's.
+  auto a = make_net(), b = make_net();
+  torch::optim::Adam ref(a->parameters(), torch::optim::AdamOptions(1e-2));
+  torch::optim::Adam old(b->parameters(), torch::optim::AdamOptions(1e-2));
+  const auto x = torch::randn({8, 3});
+  for (int i = 0; i < 3; ++i) {
+    gradient_step(ref, a->forward(x).pow(2).sum(), a->parameters(), GradientClip{});
+    gradient_step(old, b->forward(x).pow(2).sum(), b->parameters(), GradientClip{});
+  }
+  FlatAdam flat(b->parameters(), FlatAdamOptions{1e-2, 0.9, 0.999, 1e-8});
+  flat.load_torch_adam_state(old);
+  REQUIRE(flat.steps() == 3);
+  for (int i = 0; i < 3; ++i) {
+    gradient_step(ref, a->forward(x).pow(2).sum(), a->parameters(), GradientClip{});
+    gradient_step(flat, b->forward(x).pow(2).sum(), GradientClip{});
+  }
+  for (size_t i = 0; i < a->parameters().size(); ++i)
+    REQUIRE(torch::allclose(a->parameters()[i], b->parameters()[i], 1e-5, 1e-7));
+  // A torch optimiser over the same parameters resets their gradients
+  // (MV-PT's correspondence steps); the flat Adam's next step still reads
+  // the new backward's gradient, not a stale or zero buffer.
+  gradient_step(old, b->forward(x).pow(2).sum(), b->parameters(), GradientClip{});
+  for (const auto& p : b->parameters()) p.mutable_grad().reset();
+  const double norm = gradient_step(flat, b->forward(x).pow(2).sum(), GradientClip{});
+  REQUIRE(norm > 0);
+  // Several flat parts, one backward.
+  auto c = make_net();
+  const auto cp = c->parameters();
+  FlatAdam first({cp[0], cp[1]}, FlatAdamOptions{}), second({cp[2], cp[3]}, FlatAdamOptions{});
+  const auto before = cp[3].detach().clone();
+  const auto norms = gradient_step({FlatAdamPart{&first, GradientClip{}}, FlatAdamPart{&second, GradientClip{0.0, 1e-3}}},
+                                   c->forward(x).pow(2).sum());
+  REQUIRE(norms.size() == 2);
+  REQUIRE(norms[0] > 0);
+  REQUIRE(norms[1] > 0);
+  // The second part clips its values to 1e-3, so Adam's first step moves each of its weights by lr.
+  REQUIRE(torch::allclose((cp[3].detach() - before).abs(), torch::full_like(before, 3e-4), 1e-3, 1e-7));
+}

@@ -82,10 +82,18 @@ MultiViewLearner::MultiViewLearner(MultiViewModel model, MultiViewLearnerOptions
                                                            torch::optim::AdamOptions(options_.memory_lr));
   view_optimizer_ =
       std::make_unique<torch::optim::Adam>(view_parameters_, torch::optim::AdamOptions(options_.view_lr));
+  if (options_.objective == MultiViewLearnerOptions::Objective::kElbo) {
+    FlatAdamOptions memory, views;
+    memory.lr = options_.memory_lr;
+    views.lr = options_.view_lr;
+    memory_flat_ = std::make_unique<FlatAdam>(memory_parameters_, memory);
+    view_flat_ = std::make_unique<FlatAdam>(view_parameters_, views);
+  }
   reference_ = std::make_unique<FrozenReference>(*model_->view_module(0));
 }
 
 double MultiViewLearner::memory_lr() const {
+  if (memory_flat_) return memory_flat_->lr();
   return static_cast<const torch::optim::AdamOptions&>(memory_optimizer_->param_groups().at(0).options()).lr();
 }
 
@@ -140,12 +148,19 @@ torch::Tensor MultiViewLearner::with_alignment(const MultiViewBatch& batch, int6
 }
 
 std::vector<double> MultiViewLearner::step_memory_and_views(const torch::Tensor& total) {
+  const double decayed = (memory_lr() - options_.memory_lr_min) * options_.memory_lr_decay + options_.memory_lr_min;
+  if (memory_flat_) {
+    const auto norms = gradient_step({FlatAdamPart{memory_flat_.get(), GradientClip{0.0, options_.memory_clip_value}},
+                                      FlatAdamPart{view_flat_.get(), GradientClip{options_.view_clip_norm, 0.0}}},
+                                     total, group_.get());
+    memory_flat_->set_lr(decayed);
+    return norms;
+  }
   const auto norms = gradient_step(
       {OptimizerPart{memory_optimizer_.get(), memory_parameters_, GradientClip{0.0, options_.memory_clip_value}},
        OptimizerPart{view_optimizer_.get(), view_parameters_, GradientClip{options_.view_clip_norm, 0.0}}},
       total, group_.get());
-  set_lr(*memory_optimizer_,
-         (memory_lr() - options_.memory_lr_min) * options_.memory_lr_decay + options_.memory_lr_min);
+  set_lr(*memory_optimizer_, decayed);
   return norms;
 }
 
@@ -273,8 +288,13 @@ LearnerStats MultiViewLearner::validate(const MultiViewBatch& input) const {
 
 void MultiViewLearner::save(CheckpointWriter& ckpt, const std::string& prefix) const {
   ckpt.add_module(prefix + ".model", *model_);
-  ckpt.add_optimizer(prefix + ".memory_adam", *memory_optimizer_);
-  ckpt.add_optimizer(prefix + ".view_adam", *view_optimizer_);
+  if (memory_flat_) {
+    memory_flat_->save(ckpt, prefix + ".memory_flat_adam");
+    view_flat_->save(ckpt, prefix + ".view_flat_adam");
+  } else {
+    ckpt.add_optimizer(prefix + ".memory_adam", *memory_optimizer_);
+    ckpt.add_optimizer(prefix + ".view_adam", *view_optimizer_);
+  }
   ckpt.add_json(prefix + ".memory_lr", memory_lr());
   ckpt.add_counter(prefix + ".iterations", iterations_);
   ckpt.add_counter(prefix + ".prediction_updates", prediction_updates_);
@@ -284,9 +304,23 @@ void MultiViewLearner::save(CheckpointWriter& ckpt, const std::string& prefix) c
 
 void MultiViewLearner::load(CheckpointReader& ckpt, const std::string& prefix) {
   ckpt.load_module(prefix + ".model", *model_);
-  ckpt.load_optimizer(prefix + ".memory_adam", *memory_optimizer_);
-  ckpt.load_optimizer(prefix + ".view_adam", *view_optimizer_);
-  set_lr(*memory_optimizer_, ckpt.json_value(prefix + ".memory_lr").get<double>());
+  const double lr = ckpt.json_value(prefix + ".memory_lr").get<double>();
+  if (memory_flat_ && ckpt.has_tensor(prefix + ".memory_flat_adam.exp_avg")) {
+    memory_flat_->load(ckpt, prefix + ".memory_flat_adam");  // re-points the loaded parameters
+    view_flat_->load(ckpt, prefix + ".view_flat_adam");
+  } else {
+    ckpt.load_optimizer(prefix + ".memory_adam", *memory_optimizer_);
+    ckpt.load_optimizer(prefix + ".view_adam", *view_optimizer_);
+    if (memory_flat_) {
+      // Written by torch's Adams (before the flat ones): their moments move over.
+      memory_flat_->rebind();
+      view_flat_->rebind();
+      memory_flat_->load_torch_adam_state(*memory_optimizer_);
+      view_flat_->load_torch_adam_state(*view_optimizer_);
+    }
+  }
+  if (memory_flat_) memory_flat_->set_lr(lr);
+  else set_lr(*memory_optimizer_, lr);
   iterations_ = ckpt.counter(prefix + ".iterations");
   prediction_updates_ = ckpt.counter(prefix + ".prediction_updates");
   reconstruction_updates_ = ckpt.counter(prefix + ".reconstruction_updates");

@@ -28,6 +28,7 @@
 
 #include <torch/torch.h>
 
+#include "algorithms/flat_adam.h"
 #include "algorithms/multi_view_model/losses.h"
 #include "core/checkpoint.h"
 #include "core/config.h"
@@ -153,6 +154,12 @@ class MultiViewLearner {
   std::vector<std::string> names_;
   std::unique_ptr<FrozenReference> reference_;
   std::unique_ptr<torch::optim::Adam> memory_optimizer_, view_optimizer_;
+  // Objective kElbo: the same two Adams over flat buffers (a few ops per
+  // step instead of ~10 per parameter tensor; the maths is torch's, and
+  // every ELBO update reaches every parameter, so no parameter is skipped
+  // as torch's Adam skips those without a gradient). The torch Adams then
+  // only read checkpoints written before.
+  std::unique_ptr<FlatAdam> memory_flat_, view_flat_;
   std::vector<torch::Tensor> memory_parameters_, view_parameters_;
   int64_t iterations_ = 0, prediction_updates_ = 0, reconstruction_updates_ = 0;
   std::shared_ptr<DataParallelGroup> group_;
