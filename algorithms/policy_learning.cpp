@@ -114,11 +114,13 @@ int run_policy_learning(const ExperimentArgs& args) {
   std::vector<std::string> run_dirs;
   int failed_runs = 0;
   auto ok = [](const json& run_summary) { return run_summary.value("status", "done") != "failed"; };
-  // The experiment's ETA across methods x seeds: the mean wall time of the
-  // runs this process finished, times the runs left (runs differ, so it is
-  // a guide, printed as each run starts).
+  // The experiment's ETA across methods x seeds: the seconds per
+  // interaction of what this process trained (a resumed run counts only
+  // what it ran here), times the interactions of the runs left (runs
+  // differ, so it is a guide, printed as each run starts).
   const size_t total_runs = x.methods.size() * x.seeds.size();
-  size_t run_index = 0, timed_runs = 0;
+  size_t run_index = 0;
+  int64_t timed_interactions = 0;
   double timed_seconds = 0;
   for (const auto& m : x.methods) {
     json finals = json::array(), successes = json::array(), failed = json::array();
@@ -133,16 +135,17 @@ int run_policy_learning(const ExperimentArgs& args) {
       } else {
         if (total_runs > 1) {
           std::string eta = "?";
-          if (timed_runs > 0)
-            eta = Progress::format_duration(timed_seconds / static_cast<double>(timed_runs) *
-                                            static_cast<double>(total_runs - run_index));
+          if (timed_interactions > 0)
+            eta = Progress::format_duration(timed_seconds / static_cast<double>(timed_interactions) *
+                                            static_cast<double>(total_runs - run_index) *
+                                            static_cast<double>(x.total_interactions));
           std::fprintf(stderr, "%s: run %zu of %zu (%s, seed %lld); the experiment's ETA %s\n", x.name.c_str(),
                        run_index + 1, total_runs, m.c_str(), static_cast<long long>(s), eta.c_str());
         }
         const auto started = std::chrono::steady_clock::now();
         RunOutcome o = run_one(x, m, s, dir, !args.resume.empty());
         timed_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-        ++timed_runs;
+        timed_interactions += o.trained;
         if (o.stopped) {
           std::fprintf(stderr, "stopped; continue with: --resume %s\n", root.c_str());
           return 130;

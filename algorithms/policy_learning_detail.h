@@ -60,6 +60,7 @@ struct RunOutcome {
   json summary;
   bool stopped = false;
   bool failed = false;  // a non-finite loss; summary says where
+  int64_t trained = 0;  // interactions this process ran (not those a resumed checkpoint held)
 };
 
 // One method and seed through the run loop, in `dir` (resume: continue from

@@ -271,6 +271,7 @@ RunOutcome run_one(const Experiment& x, const std::string& method, int64_t seed,
   Trainer& trainer = job->trainer();
   const EvalRecord& record = job->record();
   RunOutcome out;
+  out.trained = std::max<int64_t>(0, trainer.interactions() - result.resumed_from);
   if (rank > 0) {  // rank 0 writes the run's summary
     out.stopped = result.status == RunLoopResult::Status::kStopped;
     out.failed = result.status == RunLoopResult::Status::kFailed;

@@ -12,12 +12,15 @@ foreach(_lib core envs models algorithms)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${_lib}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mvrl/${_lib}
           FILES_MATCHING PATTERN "*.h")
 endforeach()
-# The glue targets of third_party/dependencies.cmake travel with them: the
-# libraries' link interfaces name them (Bullet and gloo by absolute path).
+# The glue targets (third_party/dependencies.cmake, core's gloo) travel with
+# them, because the libraries' link interfaces name them; mvrlConfig.cmake
+# then points them at the dependencies find_dependency finds where the
+# package is used, so no path of the building machine is baked in.
 set_target_properties(mvrl_torch PROPERTIES EXPORT_NAME torch)
 set_target_properties(mvrl_opencv PROPERTIES EXPORT_NAME opencv)
 set_target_properties(mvrl_bullet PROPERTIES EXPORT_NAME bullet)
-install(TARGETS mvrl_core mvrl_envs mvrl_models mvrl_algorithms mvrl_torch mvrl_opencv mvrl_bullet
+set_target_properties(mvrl_gloo PROPERTIES EXPORT_NAME gloo)
+install(TARGETS mvrl_core mvrl_envs mvrl_models mvrl_algorithms mvrl_torch mvrl_opencv mvrl_bullet mvrl_gloo
         EXPORT mvrlTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(EXPORT mvrlTargets NAMESPACE mvrl:: DESTINATION ${MVRL_INSTALL_CMAKEDIR})

@@ -25,6 +25,10 @@ if(NOT MVRL_GLOO_INCLUDE OR NOT MVRL_GLOO_LIBRARY)
   message(FATAL_ERROR "gloo not found (data-parallel training on c10d needs it): apt-get install libgloo-dev")
 endif()
 target_include_directories(mvrl_core SYSTEM PRIVATE ${MVRL_GLOO_INCLUDE})
+# A glue target, so that the installed package finds gloo where it is installed (mvrlConfig.cmake).
+add_library(mvrl_gloo INTERFACE)
+target_link_libraries(mvrl_gloo INTERFACE $<BUILD_INTERFACE:${MVRL_GLOO_LIBRARY}>)
+add_library(mvrl::gloo ALIAS mvrl_gloo)
 target_link_libraries(mvrl_core PUBLIC mvrl::torch nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS}
-                      PRIVATE ${MVRL_GLOO_LIBRARY})
+                      PRIVATE mvrl::gloo)
 mvrl_reuse_torch_pch(mvrl_core)

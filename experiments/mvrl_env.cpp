@@ -222,13 +222,17 @@ int rollout(const Args& a) {
   int episode = 0;
   for (int64_t t = 0; t < steps; ++t) {
     const Vec act = actions.empty() ? random_action(as, rng) : actions[static_cast<size_t>(t)];
+    // Every value round-trips: 17 significant digits for the doubles (state,
+    // reward), 9 for the floats (views, actions).
     std::ostringstream row;
-    row.precision(9);
+    row.precision(17);
     row << t << ',' << episode;
     for (double s : env->env().state()) row << ',' << s;
+    row.precision(9);
     for (const auto& v : obs.views)
       for (float x : v) row << ',' << x;
     for (float x : act) row << ',' << x;
+    row.precision(17);
     MultiViewStep s = env->step(act);
     if (t == 0) {
       for (const auto& kv : s.info) {

@@ -28,6 +28,13 @@ foreach(f ${_config})
   if(NOT at EQUAL -1)
     message(FATAL_ERROR "${f} names the source tree ${MVRL_SOURCE}")
   endif()
+  # Nor the building machine's dependencies: mvrlConfig.cmake finds them where the package is used.
+  foreach(dependency libgloo BulletDynamics libc10 libopencv_core)
+    string(FIND "${text}" "${dependency}" at)
+    if(NOT at EQUAL -1 AND NOT f MATCHES "mvrlConfig")
+      message(FATAL_ERROR "${f} names this machine's ${dependency}; the package should find it")
+    endif()
+  endforeach()
 endforeach()
 step("configure" ${CMAKE_COMMAND} -S ${MVRL_SOURCE}/examples/downstream -B ${WORK}/build
      -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=${WORK}/prefix)

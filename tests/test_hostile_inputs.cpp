@@ -628,6 +628,18 @@ TEST_CASE("mvrl_eval: a trained run's test returns are its final evaluation's, a
   CHECK(frames == length + 1);
   const cv::Mat png = cv::imread(dir + "/frame.png");
   CHECK_FALSE(png.empty());
+  // The same episode as MP4 (mp4v).
+  const ChildResult mp4 = run_child({bin("mvrl_eval"), run, "--view", "noisy", "--episodes", "1", "--video",
+                                     dir + "/episode.mp4", "--json", dir + "/mp4.json"},
+                                    120);
+  INFO(mp4.err);
+  REQUIRE(mp4.status == 0);
+  CHECK(json::parse(read_file(dir + "/mp4.json"))["recorded"]["length"] == length);
+  cv::VideoCapture mp4_video(dir + "/episode.mp4");
+  REQUIRE(mp4_video.isOpened());
+  int64_t mp4_frames = 0;
+  for (cv::Mat f; mp4_video.read(f);) ++mp4_frames;
+  CHECK(mp4_frames == length + 1);
   // Both views without --view, and the same numbers for the noisy one.
   const ChildResult both = run_child({bin("mvrl_eval"), run, "--json", dir + "/both.json"}, 120);
   REQUIRE(both.status == 0);

@@ -226,7 +226,10 @@ class Policy:
     act() takes one observation (as mvrl.Env returns it) or a batch (as
     mvrl.VecEnv returns it). Policies with a memory (MV-PT's filtering
     posterior) restart it at reset(), and after make_env()'s env ends an
-    episode the caller calls reset() before the next.
+    episode the caller calls reset() before the next. act(obs, view=...)
+    acts as the run's policy for another view (index or name), as the
+    experiment tests that view: one loaded policy serves every view, and
+    the view may change between steps (a policy's memory carries over).
     """
 
     def __init__(self, run_dir, view=0, checkpoint=None, threads=1):
@@ -238,12 +241,9 @@ class Policy:
         self.run_dir = self._policy.run_dir()
         self.interactions = self._policy.interactions()
         self.view_names = [v.get("name", f"view{j}") for j, v in enumerate(self.config["env"]["views"])]
-        if isinstance(view, str):
-            if view not in self.view_names:
-                raise ValueError(f"view {view!r} is not one of the run's views {self.view_names}")
-            view = self.view_names.index(view)
-        self.view = int(view)
-        self.schedule = json.loads(self._policy.eval_schedule(self.view))
+        self._schedules = {}
+        self.view = self._view_index(view)
+        self.schedule = self._schedule(self.view)
         probe = _mvrl.Env(json.dumps(env_section(config=self.config["env"])))
         self._view_ndims = [len(space["shape"]) for space in probe.view_spaces()]
         self._start = True
@@ -258,15 +258,33 @@ class Policy:
         """The next act() begins an episode (policies with a memory restart it)."""
         self._start = True
 
-    def _present(self, n):
+    def _view_index(self, view):
+        if isinstance(view, str):
+            if view not in self.view_names:
+                raise ValueError(f"view {view!r} is not one of the run's views {self.view_names}")
+            return self.view_names.index(view)
+        if isinstance(view, bool) or not isinstance(view, (int, np.integer)) or not 0 <= view < len(self.view_names):
+            raise ValueError(f"view {view!r} is not one of the run's views (an index below "
+                             f"{len(self.view_names)} or one of {self.view_names})")
+        return int(view)
+
+    def _schedule(self, view):
+        if view not in self._schedules:
+            self._schedules[view] = json.loads(self._policy.eval_schedule(view))
+        return self._schedules[view]
+
+    def _present(self, n, view):
         v = len(self.view_names)
-        if self.schedule["mode"] == "fixed":
+        schedule = self._schedule(view)
+        if schedule["mode"] == "fixed":
             present = np.zeros((n, v), np.uint8)
-            present[:, self.schedule["view"]] = 1
-            return present, np.full(n, self.schedule["view"], np.int64)
+            present[:, schedule["view"]] = 1
+            return present, np.full(n, schedule["view"], np.int64)
         return np.ones((n, v), np.uint8), np.full(n, -1, np.int64)
 
-    def act(self, obs, info=None, deterministic=True):
+    def act(self, obs, info=None, deterministic=True, view=None):
+        """The action for obs; view: act as the policy of this view (default: the loaded one)."""
+        view = self.view if view is None else self._view_index(view)
         views = [obs] if not isinstance(obs, dict) else [obs[name] for name in self.view_names]
         if len(views) != len(self.view_names):
             raise ValueError(f"act: expected observations of the views {self.view_names}")
@@ -277,11 +295,11 @@ class Policy:
             present = np.asarray(info["present"], np.uint8).reshape(n, -1)
             active = np.asarray(info["active"], np.int64).reshape(n)
         else:
-            present, active = self._present(n)
+            present, active = self._present(n, view)
         if self._start:
-            self._policy.episode_start(self.view, np.ones(n, dtype=bool))
+            self._policy.episode_start(view, np.ones(n, dtype=bool))
             self._start = False
-        actions = self._policy.act(arrays, present, active, self.view, deterministic)
+        actions = self._policy.act(arrays, present, active, view, deterministic)
         if not single:
             return actions
         a = actions[0]

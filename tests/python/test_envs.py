@@ -36,17 +36,16 @@ class RolloutEqualsCpp(unittest.TestCase):
         episodes = 0
         for t, row in enumerate(rows):
             for view in env.view_names:
-                # mvrl_env prints floats with 9 significant digits: a float32 round-trips exactly.
+                # mvrl_env prints floats with 9 significant digits and doubles with 17: both round-trip exactly.
                 want = np.array(columns(row, f"obs_{view}_"), dtype=np.float32)
                 np.testing.assert_array_equal(obs[view], want, err_msg=f"{name} step {t} view {view}")
-            np.testing.assert_allclose(env.state(), np.array(columns(row, "state_"), dtype=np.float64),
-                                       rtol=1e-7, atol=1e-9, err_msg=f"{name} step {t} state")
+            np.testing.assert_array_equal(env.state(), np.array(columns(row, "state_"), dtype=np.float64),
+                                          err_msg=f"{name} step {t} state")
             action = np.array(columns(row, "action_"), dtype=np.float32)
             if isinstance(env.action_space, mvrl.Discrete):
                 action = int(action[0])
             obs, reward, terminated, truncated, info = env.step(action)
-            # The reward is a double: 9 printed digits pin it to a relative 1e-8, not to the bit.
-            self.assertLessEqual(abs(reward - float(row["reward"])), 1e-8 * max(1.0, abs(reward)), f"{name} step {t}")
+            self.assertEqual(reward, float(row["reward"]), f"{name} step {t}")
             self.assertEqual((terminated, truncated), (row["terminated"] == "1", row["truncated"] == "1"))
             if terminated or truncated:
                 episodes += 1

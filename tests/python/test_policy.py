@@ -67,6 +67,26 @@ class LoadPolicy(TrainedCartpoleTest):
                 break
         self.assertEqual(ret, steps)  # cartpole pays 1 per step
 
+    def test_act_in_another_view(self):
+        # One loaded policy acts as each view's: act(obs, view=...) gives what
+        # the policy loaded for that view gives, on the same observations.
+        for method in ("ppo", "mv-mf"):
+            both = mvrl.load_policy(self.root, method, view="original")
+            noisy = mvrl.load_policy(self.root, method, view="noisy")
+            env = noisy.make_env()
+            obs, info = env.reset(seed=5)
+            for _ in range(30):
+                a = noisy.act(obs)
+                self.assertEqual(both.act(obs, view="noisy"), a)
+                self.assertEqual(both.act(obs, view=1), a)
+                obs, _, terminated, truncated, info = env.step(a)
+                if terminated or truncated:
+                    break
+            with self.assertRaisesRegex(ValueError, "not one of the run's views"):
+                both.act(obs, view="sideways")
+            with self.assertRaisesRegex(ValueError, "not one of the run's views"):
+                both.act(obs, view=2)
+
     def test_errors_name_the_problem(self):
         with self.assertRaisesRegex(ValueError, "name the method, one of mv-mf, ppo"):
             mvrl.load_policy(self.root)
