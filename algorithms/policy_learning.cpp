@@ -144,8 +144,10 @@ int run_policy_learning(const ExperimentArgs& args) {
         }
         const auto started = std::chrono::steady_clock::now();
         RunOutcome o = run_one(x, m, s, dir, !args.resume.empty());
-        timed_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-        timed_interactions += o.trained;
+        if (o.trained > 0) {  // a resumed run that had nothing left to train says nothing of the speed
+          timed_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+          timed_interactions += o.trained;
+        }
         if (o.stopped) {
           std::fprintf(stderr, "stopped; continue with: --resume %s\n", root.c_str());
           return 130;

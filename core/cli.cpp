@@ -143,7 +143,12 @@ void resolve_extends(json& node, const std::string& file, const std::string& whe
   json merged = json::object();
   for (const auto& b : bases) {
     const std::string base_path = (std::filesystem::path(file).parent_path() / b).string();
-    json base = load_extending(base_path, chain);
+    json base;
+    try {
+      base = load_extending(base_path, chain);
+    } catch (const ConfigError& e) {
+      throw ConfigError(file + ": " + key + ": " + e.what());  // which extends led there
+    }
     if (!base.is_object()) throw ConfigError(base_path + ": expected a JSON object at the top level (" + file + ": " + key + ")");
     merge_into(merged, base);
   }

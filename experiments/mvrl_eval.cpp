@@ -10,8 +10,9 @@
 // test returns. --failure P: the tested view's sensor fails with probability
 // P per step. --video / --frame: the first test episode of the view (of the
 // first view when none is named) drawn with render() and the image views;
-// --record-env E: the first episode of test env E instead (E below the
-// run's eval.num_envs, so it is one of the test episodes above).
+// --record-env E: the first episode of test env E instead (the test runs
+// min(eval.num_envs, N) envs and E must be below that, so it is test
+// episode E above).
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -91,10 +92,13 @@ int body(int argc, char** argv) {
   const int episodes = a.episodes > 0 ? a.episodes : eval.value("episodes", 10);
   const int num_envs = eval.value("num_envs", 5);  // the defaults of policy_learning_run.cpp
   const bool deterministic = eval.value("deterministic", true);
-  if (a.record_env >= num_envs)
-    throw std::invalid_argument("--record-env " + std::to_string(a.record_env) + ": the run tests on " +
-                                std::to_string(num_envs) + " envs (eval.num_envs), so E must be below " +
-                                std::to_string(num_envs));
+  // evaluate() runs min(num_envs, episodes) envs; env E's first episode is test episode E.
+  const int test_envs = std::min(num_envs, episodes);
+  if (a.record_env >= test_envs)
+    throw std::invalid_argument("--record-env " + std::to_string(a.record_env) + ": the test runs " +
+                                std::to_string(test_envs) + " envs (eval.num_envs " + std::to_string(num_envs) +
+                                ", " + std::to_string(episodes) + " episodes), so E must be below " +
+                                std::to_string(test_envs));
   std::vector<int> views;
   if (!a.view.empty()) views.push_back(view_index(a.view, names, "--view"));
   else

@@ -70,7 +70,10 @@ struct FusedLstmFunction : public torch::autograd::Function<FusedLstmFunction> {
     ctx->saved_data["hs"] = hs;
     ctx->saved_data["cs"] = cs;
     ctx->saved_data["tanh_cs"] = tanh_cs;
-    return {hs.narrow(0, 1, t_len).transpose(0, 1).contiguous(), hs[t_len].clone(), cs[t_len].clone()};
+    // Copies: the outputs must not alias the buffers backward reads (with
+    // T = 1 the transposed slice would already count as contiguous).
+    return {hs.narrow(0, 1, t_len).transpose(0, 1).clone(at::MemoryFormat::Contiguous), hs[t_len].clone(),
+            cs[t_len].clone()};
   }
 
   static variable_list backward(AutogradContext* ctx, variable_list grads) {

@@ -179,6 +179,11 @@ TEST_CASE("config: a section extends a part file, several bases merge in order",
   std::ofstream(dir + "/parts/self.json") << R"({"inner": {"extends": "self.json"}})";
   std::ofstream(dir + "/cycle.json") << R"({"ppo": {"extends": "parts/self.json"}})";
   MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/cycle.json"), "goes round in a circle");
+  // An error inside a base names the extends that led to it.
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/cycle.json"), "cycle.json: ppo.extends: ");
+  std::ofstream(dir + "/missing_part.json") << R"({"eval": {"extends": "parts/nowhere.json"}})";
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/missing_part.json"), "missing_part.json: eval.extends: ");
+  MVRL_REQUIRE_THROWS_CONTAINING(mvrl::load_config_file(dir + "/missing_part.json"), "nowhere.json");
 }
 
 TEST_CASE("config: a broken JSON file names the file", "[config]") {

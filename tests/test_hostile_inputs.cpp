@@ -663,7 +663,7 @@ TEST_CASE("mvrl_eval: a trained run's test returns are its final evaluation's, a
            {}, {"--bogus"}, {dir + "/nowhere"}, {run, "--view", "sideways"}, {run, "--failure", "2"},
            {run, "--video", dir + "/episode.gif"}, {run, "--method", "dqn"}, {run, "--seed", "9"},
            {run, "--checkpoint", dir + "/eval.json"}, {run, "--frame-step", "3"}, {run, "--episodes", "0"},
-           {run, "--record-env", "1"}, {run, "--frame", dir + "/x.png", "--record-env", "5"}}) {
+           {run, "--record-env", "1"}, {run, "--frame", dir + "/x.png", "--record-env", "4"}}) {  // 4 episodes: test envs 0-3
     std::vector<std::string> argv{bin("mvrl_eval")};
     argv.insert(argv.end(), c.begin(), c.end());
     std::string what = "mvrl_eval";

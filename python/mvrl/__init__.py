@@ -229,7 +229,9 @@ class Policy:
     episode the caller calls reset() before the next. act(obs, view=...)
     acts as the run's policy for another view (index or name), as the
     experiment tests that view: one loaded policy serves every view, and
-    the view may change between steps (a policy's memory carries over).
+    the view may change between steps (where one policy serves every view,
+    as MV-PT's and MV-MF's do, its memory carries over; per-view policies
+    each keep their own).
     """
 
     def __init__(self, run_dir, view=0, checkpoint=None, threads=1):
@@ -297,7 +299,11 @@ class Policy:
         else:
             present, active = self._present(n, view)
         if self._start:
-            self._policy.episode_start(view, np.ones(n, dtype=bool))
+            # Every view's policy starts its episode (per-view methods hold one
+            # policy per view, each with its own memory), so act(view=...) may
+            # switch views within the episode.
+            for v in range(len(self.view_names)):
+                self._policy.episode_start(v, np.ones(n, dtype=bool))
             self._start = False
         actions = self._policy.act(arrays, present, active, view, deterministic)
         if not single:
