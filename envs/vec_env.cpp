@@ -11,6 +11,7 @@ VecEnv::VecEnv(const MultiViewEnvFactory& factory, int num_envs, int threads)
     : pool_(std::min(threads, num_envs)) {
   if (num_envs <= 0) throw std::invalid_argument("VecEnv: num_envs must be positive");
   for (int i = 0; i < num_envs; ++i) envs_.push_back(factory());
+  was_reset_.assign(static_cast<size_t>(num_envs), 0);
   returns_.assign(static_cast<size_t>(num_envs), 0.0);
   lengths_.assign(static_cast<size_t>(num_envs), 0);
   const Space& as = action_space();
@@ -37,6 +38,7 @@ void VecEnv::load_state(const nlohmann::json& s) {
     throw std::invalid_argument("saved VecEnv state has " + std::to_string(envs.size()) + " envs, this one has " +
                                 std::to_string(envs_.size()));
   for (size_t i = 0; i < envs_.size(); ++i) envs_[i]->load_state(envs[i]);
+  was_reset_.assign(envs_.size(), 1);  // their streams are the saved ones
   returns_ = s.at("returns").get<std::vector<double>>();
   lengths_ = s.at("lengths").get<std::vector<int64_t>>();
 }
@@ -98,17 +100,20 @@ void VecEnv::ensure_buffers() {
   buffers_ready_ = true;
 }
 
-void VecEnv::reset_rows(uint64_t seed, int64_t first_index, const ObsRows& rows) {
+void VecEnv::reset_rows(std::optional<uint64_t> seed, int64_t first_index, const ObsRows& rows) {
   pool_.parallel_for(num_envs(), [&](int i) {
     const size_t k = static_cast<size_t>(i);
-    envs_[k]->reset_into(derive_seed(seed, static_cast<uint64_t>(first_index + i)), steps_[k].obs);
+    std::optional<uint64_t> s;
+    if (seed || !was_reset_[k]) s = derive_seed(seed.value_or(0), static_cast<uint64_t>(first_index + i));
+    was_reset_[k] = 1;
+    envs_[k]->reset_into(s, steps_[k].obs);
     write_obs(rows, i, steps_[k].obs);
     returns_[k] = 0.0;
     lengths_[k] = 0;
   });
 }
 
-VecObs VecEnv::reset(uint64_t seed, int64_t first_index) {
+VecObs VecEnv::reset(std::optional<uint64_t> seed, int64_t first_index) {
   VecObs out = allocate(/*zero=*/false);
   reset_rows(seed, first_index, rows_of(out));
   return out;

@@ -6,6 +6,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include <torch/torch.h>
@@ -48,8 +49,10 @@ class VecEnv {
   // as a single env reset(derive_seed(seed, first_index + i)) and stepped
   // alone. A data-parallel rank's envs continue the numbering of the ranks
   // before it, so the ranks together step the envs of a one-process run.
-  // Returns new tensors, the caller's to keep.
-  VecObs reset(uint64_t seed, int64_t first_index = 0);
+  // Returns new tensors, the caller's to keep. Without a seed (Gymnasium's
+  // reset(seed=None)) every env continues its own random streams; an env
+  // never reset before starts as with seed 0.
+  VecObs reset(std::optional<uint64_t> seed, int64_t first_index = 0);
   // actions: int64 [N] (or [N, 1]) for a Discrete action space, float [N, A]
   // for a Box (other dtypes are converted). Returns new tensors.
   VecStep step(const torch::Tensor& actions);
@@ -94,13 +97,14 @@ class VecEnv {
   // The batch's actions as rows of floats: `actions` itself when it is
   // already a contiguous CPU float tensor, else converted into scratch.
   const float* action_rows(const torch::Tensor& actions);
-  void reset_rows(uint64_t seed, int64_t first_index, const ObsRows& rows);
+  void reset_rows(std::optional<uint64_t> seed, int64_t first_index, const ObsRows& rows);
   // Checks every action, steps every env and writes the results.
   void step_rows(const float* actions, const ObsRows& obs, const ObsRows& final_obs, float* reward,
                  bool* terminated, bool* truncated, std::vector<EpisodeEnd>& episodes);
   void ensure_buffers();
 
   std::vector<std::unique_ptr<MultiViewEnv>> envs_;
+  std::vector<char> was_reset_;  // env i has been reset (so a seedless reset continues its streams)
   std::vector<double> returns_;
   std::vector<int64_t> lengths_;
   ThreadPool pool_;

@@ -144,7 +144,7 @@ class PyVecEnv {
     vec_ = std::make_unique<VecEnv>([config] { return make_multi_view_env(config); }, num_envs, threads);
   }
 
-  py::tuple reset(uint64_t seed, int64_t first_index) {
+  py::tuple reset(std::optional<uint64_t> seed, int64_t first_index) {
     VecObs o;
     {
       py::gil_scoped_release unlocked;
@@ -228,7 +228,7 @@ void bind_envs(py::module_& m) {
   py::class_<PyVecEnv>(m, "VecEnv", "N copies of one multi-view env stepped in C++ threads (use mvrl.make_vec).")
       .def(py::init<const std::string&, int, int>(), py::arg("section_json"), py::arg("num_envs"),
            py::arg("threads") = 1)
-      .def("reset", &PyVecEnv::reset, py::arg("seed"), py::arg("first_index") = 0)
+      .def("reset", &PyVecEnv::reset, py::arg("seed") = py::none(), py::arg("first_index") = 0)
       .def("step", &PyVecEnv::step, py::arg("actions"))
       .def("save_state", &PyVecEnv::save_state)
       .def("load_state", &PyVecEnv::load_state, py::arg("state_json"))

@@ -173,11 +173,13 @@ class VecEnv(_MultiViewEnvBase):
         self.action_space = batched(self.single_action_space, self.num_envs)
         self.spec = self._vec.spec()
 
-    def reset(self, seed=0, options=None):
+    def reset(self, seed=None, options=None):
+        """Env i is reset with derive_seed(seed, i); without a seed every env
+        continues its own streams (the first reset of all as with seed 0)."""
         if options:
             raise ValueError("VecEnv.reset: mvrl envs take their options at make_vec(); got reset options "
                              + ", ".join(options))
-        views, present, active = self._vec.reset(0 if seed is None else int(seed))
+        views, present, active = self._vec.reset(None if seed is None else int(seed))
         return self._obs(views), {"present": present, "active": active}
 
     def step(self, actions):

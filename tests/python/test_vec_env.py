@@ -60,6 +60,24 @@ class VecEqualsSingles(unittest.TestCase):
         self.assertEqual(obs["original"].shape, (8, 4))
         self.assertEqual(info["present"].shape, (8, 2))
 
+    def test_reset_without_a_seed_continues_each_envs_streams(self):
+        # As Env.reset(): the first seedless reset is reset(seed=0), later ones
+        # go on with each env's own streams (new episodes, not a replay).
+        vec = mvrl.make_vec("cartpole", num_envs=3, views=TWO_VIEWS)
+        ref = mvrl.make_vec("cartpole", num_envs=3, views=TWO_VIEWS)
+        first, _ = vec.reset()
+        seeded, _ = ref.reset(seed=0)
+        np.testing.assert_array_equal(first["noisy"], seeded["noisy"])
+        again, _ = vec.reset()
+        self.assertFalse(np.array_equal(again["noisy"], first["noisy"]))
+        self.assertFalse(np.array_equal(again["original"][0], again["original"][1]))  # envs differ
+        # The same as single envs reset without a seed after their first seeded reset.
+        singles = [mvrl.make("cartpole", views=TWO_VIEWS) for _ in range(3)]
+        for i, e in enumerate(singles):
+            e.reset(seed=mvrl.derive_seed(0, i))
+            o, _ = e.reset()
+            np.testing.assert_array_equal(again["noisy"][i], o["noisy"])
+
     def test_returns_sum_the_rewards(self):
         vec = mvrl.make_vec("cartpole", num_envs=2)
         vec.reset(seed=1)
