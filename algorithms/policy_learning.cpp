@@ -143,7 +143,10 @@ int run_policy_learning(const ExperimentArgs& args) {
                        run_index + 1, total_runs, m.c_str(), static_cast<long long>(s), eta.c_str());
         }
         const auto started = std::chrono::steady_clock::now();
+        // The runs after this one, for the ETA of all of them on the progress line.
+        Progress::set_work_after(static_cast<int64_t>(total_runs - run_index - 1) * x.total_interactions);
         RunOutcome o = run_one(x, m, s, dir, !args.resume.empty());
+        Progress::set_work_after(0);
         if (o.trained > 0) {  // a resumed run that had nothing left to train says nothing of the speed
           timed_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
           timed_interactions += o.trained;

@@ -9,6 +9,7 @@ namespace mvrl {
 
 namespace {
 thread_local Progress* active_progress = nullptr;
+thread_local int64_t work_after = 0;  // Progress::set_work_after
 }
 
 Progress::Progress(std::string label, int64_t total, std::string unit, int64_t start)
@@ -60,6 +61,8 @@ void Progress::finish(const std::string& extra, bool complete) {
   print(!complete || last_done_ > total_ ? last_done_ : total_, extra, true);
 }
 
+void Progress::set_work_after(int64_t units) { work_after = std::max<int64_t>(0, units); }
+
 void Progress::print(int64_t done, const std::string& extra, bool final) {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -73,11 +76,13 @@ void Progress::print(int64_t done, const std::string& extra, bool final) {
     std::snprintf(speed, sizeof speed, "%.1f s/%s", 1.0 / rate, unit_.c_str());
   else
     std::snprintf(speed, sizeof speed, rate < 10 ? "%.1f %s/s" : "%.0f %s/s", rate, unit_.c_str());
-  char line[512];
+  std::string when = format_duration(final ? elapsed : eta);
+  if (!final && outer_ == nullptr && work_after > 0 && rate > 0)
+    when += ", all runs " + format_duration(eta + static_cast<double>(work_after) / rate);
+  char line[600];
   std::snprintf(line, sizeof line, "%s %5.1f%% %lld/%lld %s | %s | %s %s%s%s",
                 label_.c_str(), pct, static_cast<long long>(done), static_cast<long long>(total_),
-                unit_.c_str(), speed, final ? "took" : "ETA",
-                format_duration(final ? elapsed : eta).c_str(), extra.empty() ? "" : "| ",
+                unit_.c_str(), speed, final ? "took" : "ETA", when.c_str(), extra.empty() ? "" : " | ",
                 extra.c_str());
   printed_ = true;
   if (tty_)

@@ -33,6 +33,12 @@ class Progress {
   // Nothing happens when no Progress is active.
   static void report_activity(const std::string& what);
 
+  // Work queued after the outermost Progress's own, in its unit (an
+  // experiment's runs still to come): while it is > 0 that line's ETA also
+  // gives the time of all of it at the current rate ("ETA 4:40, all runs
+  // 18:10"). 0 (the default) turns it off. For this thread's Progress lines.
+  static void set_work_after(int64_t units);
+
  private:
   void print(int64_t done, const std::string& extra, bool final);
 

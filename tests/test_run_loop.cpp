@@ -3,6 +3,9 @@
 // generator, the job's state or the scalars position shows up in the log.
 #include <catch2/catch.hpp>
 
+#include <chrono>
+#include <thread>
+
 #include <unistd.h>
 
 #include <fstream>
@@ -244,4 +247,35 @@ TEST_CASE("progress: long work inside one unit shows on the innermost active lin
   REQUIRE(out.find("100/100") == std::string::npos);
   REQUIRE(out.find("after the finish") == std::string::npos);
   REQUIRE(out.find("after every line") == std::string::npos);
+}
+
+TEST_CASE("progress: with work queued after it, the outermost line's ETA covers all of it", "[run_loop]") {
+  const std::string out = captured_stderr([] {
+    Progress::set_work_after(300);
+    {
+      Progress run("this run", 100);
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));  // a measurable rate
+      run.update(50);
+      {
+        Progress inner("its model fit", 10);
+        inner.update(5);  // a nested line is not the run's: no experiment ETA there
+      }
+      run.finish();
+    }
+    Progress::set_work_after(0);
+    Progress alone("alone", 100);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    alone.update(50);
+    alone.finish();
+  });
+  INFO(out);
+  auto line_of = [&](const std::string& label) {
+    const size_t at = out.find(label);
+    REQUIRE(at != std::string::npos);
+    return out.substr(at, out.find('\n', at) - at);
+  };
+  CHECK(line_of("this run  50.0%").find(", all runs ") != std::string::npos);
+  CHECK(line_of("its model fit").find("all runs") == std::string::npos);
+  CHECK(line_of("this run 100.0%").find("all runs") == std::string::npos);  // the final line says what it took
+  CHECK(line_of("alone  50.0%").find("all runs") == std::string::npos);
 }
