@@ -76,5 +76,11 @@ endif()
 # one ctest entry (scripts/check_test_count.sh counts tests/install_*.cmake).
 add_test(NAME install.downstream_project
          COMMAND ${CMAKE_COMMAND} -DMVRL_BUILD=${PROJECT_BINARY_DIR} -DMVRL_SOURCE=${PROJECT_SOURCE_DIR}
-                 -DWORK=${PROJECT_BINARY_DIR}/downstream_test -P ${CMAKE_CURRENT_SOURCE_DIR}/install_downstream.cmake)
+                 -DWORK=${PROJECT_BINARY_DIR}/downstream_test "-DMVRL_PYTHON=$<$<TARGET_EXISTS:mvrl_python>:${MVRL_PYTHON_EXECUTABLE}>"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_downstream.cmake)
 set_tests_properties(install.downstream_project PROPERTIES TIMEOUT 600)
+# mvrl inside another project (add_subdirectory), configured only.
+add_test(NAME install.parent_project
+         COMMAND ${CMAKE_COMMAND} -DMVRL_SOURCE=${PROJECT_SOURCE_DIR} -DWORK=${PROJECT_BINARY_DIR}/parent_test
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_parent_project.cmake)
+set_tests_properties(install.parent_project PROPERTIES TIMEOUT 300)
