@@ -43,19 +43,7 @@ void average_gradients(FlatAdam& optimizer, bool finite_loss, DataParallelGroup*
 }  // namespace
 
 double gradient_step(FlatAdam& optimizer, const torch::Tensor& loss, GradientClip clip) {
-  optimizer.zero_grad();
-  if (optimizer.data_parallel() == nullptr) {
-    check_finite(loss);
-    loss.backward();
-  } else {
-    const bool finite = std::isfinite(loss.item<double>());
-    if (finite) loss.backward();
-    average_gradients(optimizer, finite, optimizer.data_parallel());
-  }
-  if (clip.max_value > 0) optimizer.clip_grad_value(clip.max_value);
-  const double norm = check_finite_norm(optimizer.clip_grad_norm(clip.max_norm));
-  optimizer.step();
-  return norm;
+  return gradient_step({FlatAdamPart{&optimizer, clip}}, loss, optimizer.data_parallel()).front();
 }
 
 double gradient_step(FlatAdam& optimizer, double loss, GradientClip clip) {
