@@ -6,5 +6,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 
 cd "$MVRL_BUILD"
+# The tests' scratch directories (TMPDIR, tests/CMakeLists.txt) from the last run.
+rm -rf "$MVRL_BUILD/test_tmp" && mkdir -p "$MVRL_BUILD/test_tmp"
 ctest --output-on-failure --no-tests=error -j "$MVRL_JOBS" "$@"
 "$MVRL_ROOT/scripts/check_test_count.sh" "$MVRL_BUILD"

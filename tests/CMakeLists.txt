@@ -54,9 +54,15 @@ add_dependencies(mvrl_tests mvrl_policy_learning mvrl_model_based mvrl_pong_mode
 # `-w NoTests`: an entry whose name matches no TEST_CASE (a name holding `;`
 # is split by CMake into such entries) fails instead of passing with
 # "No tests ran". scripts/check_test_count.sh checks the counts agree.
+# Tests write their scratch directories under build/test_tmp (TMPDIR), not
+# the system's /tmp: a full run leaves 1-2 GB there (the Pong runs'
+# checkpoints), and scripts/test.sh empties it before each run, so repeated
+# local runs cannot fill the disk.
+set(MVRL_TEST_TMP ${PROJECT_BINARY_DIR}/test_tmp)
+file(MAKE_DIRECTORY ${MVRL_TEST_TMP})
 catch_discover_tests(mvrl_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
   EXTRA_ARGS -w NoTests
-  PROPERTIES TIMEOUT 300)
+  PROPERTIES TIMEOUT 300 ENVIRONMENT "TMPDIR=${MVRL_TEST_TMP}")
 
 # The Python module's tests: one ctest entry per tests/python/test_*.py, run
 # by the Python the module was built for (scripts/check_test_count.sh counts
@@ -67,7 +73,7 @@ if(TARGET mvrl_python)
     add_test(NAME python.${_t} COMMAND ${MVRL_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/${_t}.py
              WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
     set_tests_properties(python.${_t} PROPERTIES TIMEOUT 300
-      ENVIRONMENT "PYTHONPATH=${MVRL_PYTHON_DIR}:${CMAKE_CURRENT_SOURCE_DIR}/python;MVRL_BIN_DIR=${MVRL_BIN_DIR};OMP_NUM_THREADS=1")
+      ENVIRONMENT "PYTHONPATH=${MVRL_PYTHON_DIR}:${CMAKE_CURRENT_SOURCE_DIR}/python;MVRL_BIN_DIR=${MVRL_BIN_DIR};OMP_NUM_THREADS=1;TMPDIR=${MVRL_TEST_TMP}")
   endforeach()
   add_dependencies(mvrl_tests mvrl_python)
 endif()
